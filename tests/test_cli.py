@@ -1,0 +1,73 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+
+def granchain(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "workflow.cli", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=300)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--grains", "abc"], "--grains"),
+    (["--grains", "2.5"], "--grains: got 2.5; expected a whole number"),
+    (["--p", "-1"], "--p: got -1"),
+    (["--p", "nan"], "--p: got nan; expected a finite number"),
+    (["--v-impulse", "inf"], "--v-impulse"),
+    (["--eta", "0"], "--eta"),
+    (["--gravity", "-1"], "--gravity: got -1; expected a number >= 0"),
+    (["--engine", "gromacs"], "--engine"),
+    (["--timestep", "0.5"], "--timestep: got 0.5; must be below the stability limit"),
+    (["--diameter", "0"], "--diameter"),
+    (["--v-impulse", "1e6"], "validity"),
+    (["--mass", "-2"], "--mass"),
+])
+def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, args, words):
+    out = tmp_path / "never"
+    res = granchain("run", *args, "--out", str(out))
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and words in lines[0] and "Traceback" not in res.stderr
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_unwritable_out_is_refused(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    res = granchain("run", "--out", str(blocker / "sub"))
+    assert res.returncode == 2 and "--out" in res.stderr and len(res.stderr.splitlines()) == 1
+
+
+def test_reference_engine_json(tmp_path):
+    res = granchain("run", "--engine", "reference", "--grains", "300", "--json", "--quiet",
+                    "--out", str(tmp_path / "ref"))
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert set(out) >= {"scene", "exponents", "crosscheck", "timings", "files"}
+    assert set(out["exponents"]) == {"velocity", "displacement", "speed", "width", "rise_time"}
+    for q in out["exponents"].values():
+        assert set(q) == {"exponent", "stderr", "systematic", "fit_range"}
+    assert set(out["timings"]) == {"engine_s", "reference_s", "overhead_s", "total_s"}
+    assert out["crosscheck"]["max_rel_velocity_diff"] is None
+
+
+@pytest.mark.lammps
+def test_quiet_chain_reports_null_exponents(tmp_path):
+    res = granchain("run", "--grains", "200", "--v-impulse", "0", "--duration", "2", "--json",
+                    "--quiet", "--out", str(tmp_path / "q"))
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert all(v is None for v in out["exponents"].values())
+    assert out["status"] == "ok"
+
+
+@pytest.mark.lammps
+def test_crosscheck_failure_exits_nonzero_and_is_marked(tmp_path):
+    res = granchain("run", "--grains", "200", "--crosscheck-tolerance", "1e-12", "--quiet",
+                    "--out", str(tmp_path / "f"))
+    assert res.returncode == 1 and "cross-check failed" in res.stderr
+    scene = json.loads((tmp_path / "f" / "scene.json").read_text())
+    check = json.loads((tmp_path / "f" / "crosscheck.json").read_text())
+    assert scene["status"] == "failed" and check["status"] == "failed"

@@ -1,0 +1,67 @@
+import numpy as np
+import pytest
+
+from workflow import deck
+from workflow.scene import Scene
+
+
+def _table(scene):
+    text = deck.table_text(scene).splitlines()
+    start = text.index(deck.TABLE_KEYWORD)
+    header = text[start + 1].split()
+    rows = np.array([[float(x) for x in line.split()] for line in text[start + 3:]])
+    return header, rows
+
+
+@pytest.mark.parametrize("p", [1.0, 1.2, 1.5, 2.0, 3.0])
+def test_table_force_is_minus_energy_derivative(p):
+    s = Scene(grains=300, p=p)
+    _, rows = _table(s)
+    r, e, f = rows[:, 1], rows[:, 2], rows[:, 3]
+    # knots are even in g = r^2: the centred difference dE/dg is second order,
+    # off by dg^2/6 times the third derivative, and F = -dE/dr = -2 r dE/dg
+    g = r * r
+    dg = (g[-1] - g[0]) / (len(g) - 1)
+    dedg = (e[2:] - e[:-2]) / (2 * dg)
+    third = np.abs(np.diff(e, 3)) / dg ** 3               # from the table itself
+    e3 = np.maximum(np.concatenate([third[:1], third]), np.concatenate([third, third[-1:]]))
+    bound = 2 * r[1:-1] * (dg ** 2 / 6) * 2 * e3 + 1e-12 * np.abs(f).max()
+    assert np.all(np.abs(-2 * r[1:-1] * dedg - f[1:-1]) <= bound)
+
+
+def test_table_is_zero_at_contact_and_spans_the_overlaps():
+    s = Scene(grains=300)
+    header, rows = _table(s)
+    assert rows[-1, 1] == s.deck_diameter and rows[-1, 2] == 0.0 and rows[-1, 3] == 0.0
+    assert s.deck_diameter - rows[0, 1] == pytest.approx(s.max_overlap, rel=1e-12)
+    assert header[:4] == ["N", str(s.table_length), "RSQ", repr(float(rows[0, 1]))]
+    assert len(rows) == s.table_length
+
+
+def test_deck_is_pure_and_round_trips():
+    s = Scene(grains=120)
+    a, b = deck.build(s), deck.build(s)
+    assert a == b
+    data = a[deck.DATA].splitlines()
+    atoms = data[data.index("Atoms # atomic") + 2:]
+    z = np.array([float(line.split()[4]) for line in atoms])
+    assert np.array_equal(z, s.static_positions)     # 17 digits read back to the same doubles
+    inp = a[deck.INPUT]
+    assert f"pair_style      table spline {s.table_length}" in inp
+    assert f"addforce 0.0 0.0 {s.mass * s.gravity!r}" in inp
+    assert f"velocity        top set 0.0 0.0 {s.v_impulse!r} units box" in inp
+    assert f"run             {s.steps}" in inp
+
+
+def test_types_cycle_and_exclusions_cover_non_neighbours():
+    s = Scene(grains=50)
+    k = s.deck_types
+    types = [deck.grain_type(s, i) for i in range(1, s.grains + 2)]
+    assert types[-1] == k + 1
+    excluded = set(deck.exclusions(s))
+    for n in range(1, s.grains):            # neighbours interact
+        pair = tuple(sorted((types[n - 1], types[n])))
+        assert pair not in excluded
+    for n in range(1, s.grains - 1):        # second neighbours never do
+        pair = tuple(sorted((types[n - 1], types[n + 1])))
+        assert pair in excluded

@@ -1,0 +1,91 @@
+"""The real engine on small chains."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from workflow import deck, dumps, engine, pipeline
+from workflow.errors import EngineError
+from workflow.scene import Scene
+
+pytestmark = pytest.mark.lammps
+
+
+def _lmp_executable():
+    exe = Path(sys.prefix) / "bin" / "lmp"
+    return str(exe) if exe.exists() else shutil.which("lmp")
+
+
+def test_quiet_chain_stays_at_rest(tmp_path):
+    s = Scene(grains=1000, v_impulse=0.0, duration=15.0)
+    res = pipeline.run_scene(s, tmp_path / "quiet")
+    probes = np.load(tmp_path / "quiet" / "probes.npz")
+    steps, snaps = dumps.read_snapshots(tmp_path / "quiet", s, deck.SNAPSHOT_DUMP)
+    assert probes["time"][-1] == pytest.approx(15.0, abs=s.dt * s.sample_every)
+    # a carelessly sized table rings at 1e-4 (see the digest); the bar is 5e-7
+    assert np.abs(probes["velocity"]).max() <= 5e-7
+    assert np.abs(snaps).max() <= 5e-7
+    assert res.summary["exponents"] == {q: None for q in res.summary["exponents"]}
+
+
+def test_weak_scene_matches_reference_and_files_are_complete(tmp_path):
+    s = Scene(grains=400)
+    res = pipeline.run_scene(s, tmp_path / "weak")
+    out = tmp_path / "weak"
+    assert res.summary["crosscheck"]["max_rel_velocity_diff"] <= 1e-5
+    for name in pipeline.FILES.values():
+        assert (out / name).exists(), name
+    npz = np.load(out / "probes.npz")
+    assert set(npz.files) == {"time", "grain", "velocity", "displacement"}
+    assert npz["velocity"].shape == (len(npz["time"]), len(npz["grain"]))
+    scene = json.loads((out / "scene.json").read_text())
+    assert scene["inputs"]["grains"] == 400 and scene["versions"]["lammps"]
+    header = (out / "peaks.csv").read_text().splitlines()[0].split(",")
+    assert header[:8] == ["grain", "depth", "v_peak", "t_peak", "a_peak", "t_arrival",
+                          "rise_time", "speed"]
+    assert not list(tmp_path.glob(".weak.*"))       # no staging left behind
+
+
+def test_dumps_are_read_at_full_precision(tmp_path):
+    s = Scene(grains=100, duration=1.0)
+    pipeline.run_scene(s, tmp_path / "r")
+    steps, v, d = dumps.read_probes(tmp_path / "r", s, deck.PROBE_DUMP)
+    lines = (tmp_path / "r" / deck.PROBE_DUMP).read_text().splitlines()
+    k = lines.index("ITEM: ATOMS id x y z vz c_disp[3]")
+    # the first frame's second probe, as written with 17 digits: parsed back exactly
+    fields = lines[k + 2].split()
+    assert v[0, 1] == float(fields[4]) and d[0, 1] == float(fields[5])
+    last = len(steps) - 1
+    assert np.abs(v[last]).max() > 0 and v.dtype == np.float64
+
+
+def test_deck_runs_unchanged_with_lmp(tmp_path):
+    s = Scene(grains=150, duration=2.0)
+    for name, text in deck.build(s).items():
+        (tmp_path / name).write_text(text)
+    exe = _lmp_executable()
+    assert exe, "the lammps wheel ships an lmp executable"
+    subprocess.run([exe, "-in", deck.INPUT, "-nocite", "-screen", "none"], cwd=tmp_path,
+                   check=True, timeout=120)
+    standalone = (tmp_path / deck.PROBE_DUMP).read_text()
+    (tmp_path / deck.PROBE_DUMP).unlink()
+    engine.run_lammps(tmp_path, deck.INPUT)
+    assert (tmp_path / deck.PROBE_DUMP).read_text() == standalone
+
+
+def test_lammps_errors_carry_lammps_message(tmp_path):
+    # an impulse 300 times the one the table was sized for: overlaps leave the table
+    s = Scene(grains=50, duration=5.0)
+    files = deck.build(s)
+    files[deck.INPUT] = files[deck.INPUT].replace("velocity        top set 0.0 0.0 0.001",
+                                                  "velocity        top set 0.0 0.0 0.3")
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    with pytest.raises(EngineError, match="Pair distance < table inner cutoff"):
+        engine.run_lammps(tmp_path, deck.INPUT)
+    assert (tmp_path / deck.LOG).exists()

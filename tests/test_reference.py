@@ -1,0 +1,87 @@
+import math
+
+import numpy as np
+import pytest
+
+from workflow import contact, reference
+from workflow.scene import Scene
+
+
+def _collide(p, v0=1.0, eta=5657.0, m=1.0, steps_per_contact=4000):
+    """Two free grains, g = 0, grain 1 at v0 onto grain 2 at rest, just touching."""
+    mu = m / 2.0
+    dmax = (mu * (p + 1) * v0 ** 2 / (2 * eta)) ** (1 / (p + 1))
+    q = 1.0 / (p + 1)
+    # closed form: t_c = 2 (dmax / v0) * sqrt(pi) Gamma(1 + q) / Gamma(1/2 + q)
+    t_contact = 2 * dmax / v0 * math.sqrt(math.pi) * math.gamma(1 + q) / math.gamma(0.5 + q)
+    dt = t_contact / steps_per_contact
+    accel = reference.chain_acceleration(np.zeros(1), eta, p, m, floor=False)
+    psi, v = np.zeros(2), np.array([v0, 0.0])
+    a = accel(psi, np.empty(2))
+    overlaps, energies = [0.0], []
+    for _ in range(int(1.5 * steps_per_contact)):
+        reference.step_verlet(psi, v, a, accel, dt)
+        d = psi[0] - psi[1]
+        overlaps.append(d)
+        energies.append(0.5 * m * (v ** 2).sum() + float(contact.energy(d, eta, p)))
+    overlaps = np.array(overlaps)
+    k = int(np.flatnonzero(overlaps[1:] <= 0)[0])   # first sample after the grains part
+    # linear interpolation of the zero crossing: error O(dt^2) in time
+    t_end = (k + overlaps[k] / (overlaps[k] - overlaps[k + 1])) * dt
+    return t_contact, t_end, dt, v, np.array(energies), m * v0
+
+
+@pytest.mark.parametrize("p", [1.0, 1.5, 2.0, 3.0])
+def test_two_grain_collision_exact_limits(p):
+    t_contact, t_end, dt, v, energies, momentum = _collide(p)
+    # velocity Verlet: contact time correct to O(dt^2) per the oscillator phase error
+    assert t_end == pytest.approx(t_contact, rel=1e-5)
+    # momentum: the pair forces are equal and opposite, so it is conserved to rounding
+    assert v.sum() * 1.0 == pytest.approx(momentum, rel=1e-14)
+    # energy: Verlet keeps it to O((omega dt)^2) = O(1e-6) during contact, exactly after it
+    assert np.abs(energies / energies[0] - 1).max() < 1e-5
+    # equal masses exchange velocities
+    assert v[0] == pytest.approx(0.0, abs=1e-5) and v[1] == pytest.approx(1.0, rel=1e-5)
+
+
+@pytest.mark.parametrize("p", [1.0, 1.2, 1.5, 2.0, 2.7])
+def test_equilibrium_is_balanced_exactly(p):
+    s = Scene(grains=400, p=p, v_impulse=0.0)
+    accel = reference.acceleration_function(s)
+    assert np.all(accel(np.zeros(s.grains), np.empty(s.grains)) == 0.0)
+
+
+def test_energy_is_conserved_in_the_vertical_chain():
+    s = Scene(grains=150, v_impulse=0.01, duration=4.0)
+    accel = reference.acceleration_function(s)
+    d0 = s.static_overlaps
+    f0, v0 = contact.force(d0, s.eta, s.p), contact.energy(d0, s.eta, s.p)
+
+    def excess_energy(psi, v):
+        # Eq. 6's energy: kinetic + each contact's V - V0 - F0 (delta - delta0); gravity's
+        # work cancels the F0 terms, so this is all of H - H_equilibrium
+        dpsi = psi - np.append(psi[1:], 0.0)
+        bregman = contact.energy(d0 + dpsi, s.eta, s.p) - v0 - f0 * dpsi
+        return 0.5 * s.mass * (v ** 2).sum() + bregman.sum()
+
+    psi, v = np.zeros(s.grains), np.zeros(s.grains)
+    v[0] = s.v_impulse
+    a = accel(psi, np.empty(s.grains))
+    e0 = excess_energy(psi, v)
+    assert e0 == pytest.approx(0.5 * s.mass * s.v_impulse ** 2)
+    worst = 0.0
+    for _ in range(s.steps):
+        reference.step_verlet(psi, v, a, accel, s.dt)
+        worst = max(worst, abs(excess_energy(psi, v) / e0 - 1))
+    # Verlet's energy error is bounded by ~(omega_max dt)^2 / 8 ~ 2e-3 at this step
+    assert worst < (s.omega_max * s.dt) ** 2 / 8
+
+
+def test_run_samples_match_the_scene():
+    s = Scene(grains=120, duration=2.0)
+    r = reference.run(s)
+    t = r.trajectory
+    assert t.velocity.shape == (s.steps // s.sample_every + 1, len(s.probe_grains))
+    assert t.velocity[0, 0] == s.v_impulse and np.all(t.displacement[0] == 0)
+    assert len(t.snapshot_time) == len(s.snapshot_steps)
+    assert r.force_evaluations == s.steps + 1

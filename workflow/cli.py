@@ -1,0 +1,167 @@
+"""The ``granchain`` command: a thin layer over the library.
+
+Errors go to stderr as one line, ``granchain: <option>: <what is wrong>``;
+bad input exits with status 2 before anything runs or is written, a failed run
+(LAMMPS error, cross-check beyond tolerance) with status 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+
+from .errors import CrossCheckError, EngineError, InputError
+from .scene import ENGINES, TABLE_STYLES, Scene
+
+DEFAULT_OUT = "granchain-run"
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):   # one line, no usage dump
+        self.exit(2, f"granchain: {message}\n")
+
+
+def _number(text: str):
+    """A number as typed: int when it is one, else float (NaN and inf included,
+    so that the scene can refuse them by name)."""
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+
+
+OPTIONS = {   # scene field -> help
+    "p": "contact exponent p in F = eta*delta^p (default 1.5)",
+    "v_impulse": "impulse velocity of the top grain, downward (default 1e-3; 0 is the quiet chain)",
+    "grains": "number of grains N, the chain's length (default 3000)",
+    "gravity": "gravitational acceleration g (default 1; 0 is the horizontal chain)",
+    "eta": "contact constant eta (default 5657)",
+    "mass": "grain mass m (default 1)",
+    "diameter": "grain diameter D0 (default 100)",
+    "timestep": "time step (default: chosen from the stiffest contact)",
+    "duration": "simulated time (default: until the leading signal passes the deepest measured grain)",
+    "depth": "deepest measured grain (default: deepest before the floor's echo)",
+    "probes": "number of probe grains log-spaced over the fit range (default 24)",
+    "snapshots": "number of whole-chain snapshots (default 32)",
+    "table_points": "length of the LAMMPS contact table (default: chosen from the overlaps)",
+    "crosscheck_tolerance": "largest allowed max|dv|/max|v| between LAMMPS and the reference (default 1e-5)",
+}
+
+
+def _option(field: str) -> str:
+    return "--" + field.replace("_", "-")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="granchain", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    run = sub.add_parser("run", help="run one scene end to end",
+                         description="Run one scene: deck, LAMMPS, cross-check, exponents, plots.")
+    deck_cmd = sub.add_parser("deck", help="write a scene's standalone LAMMPS deck only",
+                              description="Write the deck (input, data, table, snapshot "
+                                          "schedule) that 'run' would run, for lmp -in.")
+    for p in (run, deck_cmd):
+        _scene_options(p)
+    run.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
+    run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    run.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    deck_cmd.add_argument("--out", required=True, help="folder for the deck's files")
+    return parser
+
+
+def _scene_options(run):
+    for field, text in OPTIONS.items():
+        run.add_argument(_option(field), dest=field, type=_number, default=None, help=text)
+    run.add_argument("--engine", choices=ENGINES, default=None,
+                     help="lammps (cross-checked against the reference) or reference alone")
+    run.add_argument("--table-style", dest="table_style", choices=TABLE_STYLES, default=None,
+                     help="LAMMPS table interpolation (default spline)")
+    run.add_argument("--literal-deck", action="store_true",
+                     help="write the deck with the real diameter (coordinates up to N*D0, "
+                          "more rounding) instead of the compact, equivalent geometry")
+
+
+def scene_from_args(args) -> Scene:
+    fields = {f.name for f in dataclasses.fields(Scene)}
+    given = {k: v for k, v in vars(args).items() if k in fields and v is not None}
+    if args.literal_deck:
+        given["compact_deck"] = False
+    try:
+        return Scene(**given)
+    except InputError as exc:
+        raise InputError(_option(exc.option), exc.value, exc.allowed) from None
+
+
+def _report(summary: dict) -> str:
+    lines = [f"status: {summary['status']}   out: {summary['files']['scene'].rsplit('/', 1)[0]}"]
+    cc = summary["crosscheck"]
+    if cc.get("max_rel_velocity_diff") is not None:
+        lines.append(f"cross-check: max |dv|/max|v| = {cc['max_rel_velocity_diff']:.2e} "
+                     f"(tolerance {cc['tolerance']:g}, {cc['status']})")
+    lines.append(f"{'quantity':<13}{'exponent':>10}{'stderr':>9}{'system.':>9}{'theory':>9}   fit range")
+    for q, f in summary["exponents"].items():
+        th = summary["theory_weak"][q]
+        if f is None:
+            lines.append(f"{q:<13}{'n/a':>10}{'':>9}{'':>9}{th:>9.4f}")
+        else:
+            lo, hi = f["fit_range"]
+            lines.append(f"{q:<13}{f['exponent']:>10.4f}{f['stderr']:>9.4f}{f['systematic']:>9.4f}"
+                         f"{th:>9.4f}   {lo:.0f}-{hi:.0f}")
+    t = summary["timings"]
+    lines.append(f"time: LAMMPS {t['engine_s']:.2f} s, reference {t['reference_s']:.2f} s, "
+                 f"overhead {t['overhead_s']:.2f} s, total {t['total_s']:.2f} s")
+    return "\n".join(lines)
+
+
+def _write_deck(scene: Scene, out) -> int:
+    from . import deck, store
+    with store.staging(out) as tmp:
+        for name, text in deck.build(scene).items():
+            (tmp / name).write_text(text)
+        store.publish(tmp, out)
+    print(out / deck.INPUT)
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    try:
+        scene = scene_from_args(args)
+        from . import pipeline, store
+        out = store.check_writable(args.out)
+    except InputError as exc:
+        print(f"granchain: {exc}", file=sys.stderr)
+        return 2
+    if args.command == "deck":
+        return _write_deck(scene, out)
+    progress = (lambda msg: None) if args.quiet else (lambda msg: print(f"granchain: {msg}", file=sys.stderr))
+    try:
+        result = pipeline.run_scene(scene, out, progress=progress)
+    except CrossCheckError as exc:
+        print(f"granchain: cross-check failed: {exc}", file=sys.stderr)
+        return 1
+    except EngineError as exc:
+        print(f"granchain: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("granchain: interrupted; earlier results are untouched", file=sys.stderr)
+        return 130
+    if args.json:
+        print(store.json_text(result.summary), end="")
+    else:
+        print(_report(result.summary))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,182 @@
+"""LAMMPS input for a scene, as text made by pure functions.
+
+``build(scene)`` returns every file of a standalone deck (input script, data
+file, contact table, snapshot schedule) as ``{name: text}``. Nothing here does
+I/O or needs LAMMPS; the same text is written beside a run's outputs and fed to
+the engine, and runs unchanged with ``lmp -in in.granchain``.
+
+Geometry: the chain lies along z, which is the depth coordinate, so gravity
+and the impulse point along +z. Atom ids 1..N are the grains from the top;
+atom N + 1 (type 2) is the fixed floor, a grain that never moves. Floats are
+written with 17 significant digits, which round-trips every double.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .scene import Scene
+
+INPUT = "in.granchain"
+DATA = "chain.data"
+TABLE = "contact.table"
+SCHEDULE = "snapshots.steps"
+PROBE_DUMP = "probes.dump"
+SNAPSHOT_DUMP = "snapshots.dump"
+LOG = "log.lammps"
+TABLE_KEYWORD = "CONTACT"
+
+
+def fmt(x: float) -> str:
+    """A float as text that reads back to the same double."""
+    return repr(float(x))
+
+
+def table_rows(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distances, energies and forces of the contact table, evenly spaced in r**2.
+
+    The table spans ``r`` from ``D0 - max_overlap`` to the cutoff ``D0``: the
+    force ``eta (D0 - r)**p`` and energy ``eta (D0 - r)**(p+1) / (p+1)`` vanish
+    at the cutoff, and beyond it the pair is not computed at all (no tension).
+    Spacing in r**2 lets LAMMPS use the file's values as its own knots.
+    """
+    d0, n = scene.deck_diameter, scene.table_length
+    rlo = d0 - scene.max_overlap
+    rsq = rlo * rlo + (d0 * d0 - rlo * rlo) * np.arange(n) / (n - 1)
+    r = np.sqrt(rsq)
+    r[-1] = d0
+    delta = np.maximum(d0 - r, 0.0)
+    e = scene.eta / (scene.p + 1.0) * delta ** (scene.p + 1.0)
+    f = scene.eta * delta ** scene.p
+    return r, e, f
+
+
+def table_text(scene: Scene) -> str:
+    r, e, f = table_rows(scene)
+    d0, p, eta = scene.deck_diameter, scene.p, scene.eta
+    rlo = d0 - scene.max_overlap
+    header = f"N {len(r)} RSQ {fmt(rlo)} {fmt(d0)}"
+    if p >= 1.0:   # dF/dr at both ends; for p < 1 it is infinite at contact
+        fplo = -p * eta * scene.max_overlap ** (p - 1.0)
+        fphi = -eta if p == 1.0 else 0.0
+        header += f" FPRIME {fmt(fplo)} {fmt(fphi)}"
+    lines = [
+        f"# granchain contact table: F = eta*(D0-r)^p, E = eta*(D0-r)^(p+1)/(p+1)",
+        f"# eta = {fmt(eta)}, p = {fmt(p)}, D0 = {fmt(d0)}",
+        "",
+        TABLE_KEYWORD,
+        header,
+        "",
+    ]
+    lines += [f"{i + 1} {fmt(ri)} {fmt(ei)} {fmt(fi)}" for i, (ri, ei, fi) in enumerate(zip(r, e, f))]
+    return "\n".join(lines) + "\n"
+
+
+def grain_type(scene: Scene, atom: int) -> int:
+    """Atom type of atom id ``atom`` (1-based); the floor is the last type."""
+    k = scene.deck_types
+    return k + 1 if atom > scene.grains else (atom - 1) % k + 1
+
+
+def exclusions(scene: Scene) -> list[tuple[int, int]]:
+    """Type pairs that never touch: not adjacent in the cycle, and the floor with
+    every type but the bottom grain's."""
+    k = scene.deck_types
+    pairs = []
+    if k > 1:
+        pairs += [(i, j) for i in range(1, k + 1) for j in range(i + 1, k + 1)
+                  if min(j - i, k - (j - i)) >= 2]
+        bottom = grain_type(scene, scene.grains)
+        pairs += [(t, k + 1) for t in range(1, k + 1) if t != bottom]
+    return pairs
+
+
+def data_text(scene: Scene) -> str:
+    z = scene.static_positions
+    d0 = scene.deck_diameter
+    k = scene.deck_types
+    lines = [
+        "granchain: grains 1..N at equilibrium (Eq. 4), atom N+1 is the floor",
+        "",
+        f"{len(z)} atoms",
+        f"{k + 1} atom types",
+        "",
+        f"{fmt(-d0)} {fmt(d0)} xlo xhi",
+        f"{fmt(-d0)} {fmt(d0)} ylo yhi",
+        f"{fmt(z[0] - d0)} {fmt(z[-1] + d0)} zlo zhi",
+        "",
+        "Masses",
+        "",
+        *[f"{t} {fmt(scene.mass)}" for t in range(1, k + 2)],
+        "",
+        "Atoms # atomic",
+        "",
+    ]
+    n = scene.grains
+    lines += [f"{i + 1} {grain_type(scene, i + 1)} 0 0 {fmt(zi)}" for i, zi in enumerate(z)]
+    return "\n".join(lines) + "\n"
+
+
+def schedule_text(scene: Scene) -> str:
+    """Snapshot steps, one per line, read by a file-style variable."""
+    steps = list(scene.snapshot_steps) + [scene.steps + 1]   # sentinel past the run's end
+    return "\n".join(str(int(s)) for s in steps) + "\n"
+
+
+def input_text(scene: Scene) -> str:
+    n = scene.grains
+    probes = " ".join(str(int(g)) for g in scene.probe_grains)
+    d0 = scene.deck_diameter
+    weight = scene.mass * scene.gravity
+    lines = [
+        "# granchain: vertical granular chain under gravity, impulse on the top grain",
+        f"# p = {fmt(scene.p)}, eta = {fmt(scene.eta)}, m = {fmt(scene.mass)}, "
+        f"D0 = {fmt(scene.diameter)}, g = {fmt(scene.gravity)}, N = {n}, v_i = {fmt(scene.v_impulse)}",
+        "# z is depth: gravity and the impulse point along +z",
+        f"# contact distance {fmt(d0)}: grain n is shifted by (n-1)*(D0 - {fmt(d0)}), which",
+        "# leaves every overlap, force and velocity as they are and keeps coordinates small",
+        "units           lj",
+        "atom_style      atomic",
+        "atom_modify     map array",
+        "boundary        f f m",   # z shrink-wraps: a grain thrown upward is never lost
+        "processors      1 1 *",
+        f"read_data       {DATA}",
+        "",
+        f"pair_style      table {scene.table_style} {scene.table_length}",
+        f"pair_coeff      * * {TABLE} {TABLE_KEYWORD} {fmt(d0)}",
+        # Neighbours never change; grains that are not neighbours stay beyond
+        # cutoff + skin or are excluded by type, and a gap wider than skin/2 rebuilds.
+        f"neighbor        {fmt(scene.deck_skin)} bin",
+        "neigh_modify    every 1 delay 0 check yes",
+        *[f"neigh_modify    exclude type {i} {j}" for i, j in exclusions(scene)],
+        "",
+        f"group           chain id 1:{n}",
+        "group           top id 1",
+        f"group           probes id {probes}",
+        "fix             move chain nve",
+        f"fix             gravity chain addforce 0.0 0.0 {fmt(weight)}",
+        "compute         disp probes displace/atom",
+        f"velocity        top set 0.0 0.0 {fmt(scene.v_impulse)} units box",
+        "",
+        f"timestep        {fmt(scene.dt)}",
+        "thermo          0",
+        f"dump            probes probes custom {scene.sample_every} {PROBE_DUMP} id x y z vz c_disp[3]",
+        "dump_modify     probes sort id format float %.17g",
+    ]
+    if len(scene.snapshot_steps):
+        lines += [
+            f"variable        snapfile file {SCHEDULE}",
+            "variable        snapstep equal next(snapfile)",
+            f"dump            snapshots chain custom 1 {SNAPSHOT_DUMP} id x y z vz",
+            "dump_modify     snapshots sort id format float %.17g every v_snapstep first no",
+        ]
+    lines += ["", f"run             {scene.steps}", ""]
+    return "\n".join(lines)
+
+
+def build(scene: Scene) -> dict[str, str]:
+    """Every file of the deck, by name."""
+    files = {INPUT: input_text(scene), DATA: data_text(scene), TABLE: table_text(scene)}
+    if len(scene.snapshot_steps):
+        files[SCHEDULE] = schedule_text(scene)
+    return files

@@ -1,0 +1,85 @@
+"""Read LAMMPS dumps back through MDAnalysis, at full precision.
+
+MDAnalysis stores positions and velocities as float32, which would round a
+signal of ~1e-5 on coordinates of ~1e5 to nothing. So the columns that matter
+(``vz``, ``c_disp[3]``) are read as ``additional_columns``, which stay float64;
+the deck writes them with 17 significant digits. Frames are checked for their
+atom count and sorted by atom id.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from .errors import EngineError
+from .trajectory import Trajectory
+
+VELOCITY = "vz"
+DISPLACEMENT = "c_disp[3]"
+
+
+def _universe(path: Path, columns: list[str]):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")   # "guessed all masses to 1.0": masses are not read
+        import MDAnalysis as mda
+        try:
+            return mda.Universe(str(path), format="LAMMPSDUMP", topology_format="LAMMPSDUMP",
+                                additional_columns=columns, dt=1.0)
+        except Exception as exc:
+            raise EngineError(f"cannot read dump {path.name}: {exc}") from exc
+
+
+def read_columns(path: Path, columns: list[str], atoms: int) -> tuple[np.ndarray, dict]:
+    """Steps (F,) and each column as (F, atoms) float64, atoms in id order."""
+    path = Path(path)
+    if not path.exists():
+        raise EngineError(f"dump {path.name} was not written")
+    u = _universe(path, columns)
+    if u.atoms.n_atoms != atoms:
+        raise EngineError(f"dump {path.name} has {u.atoms.n_atoms} atoms per frame, expected {atoms}")
+    steps = []
+    data = {c: [] for c in columns}
+    try:
+        for ts in u.trajectory:
+            steps.append(int(ts.data["step"]))
+            for c in columns:
+                if c not in ts.data or len(ts.data[c]) != atoms:
+                    raise EngineError(f"dump {path.name}: frame at step {steps[-1]} lacks {c}")
+                data[c].append(np.asarray(ts.data[c], dtype=np.float64))
+    except (ValueError, IndexError, EOFError) as exc:
+        raise EngineError(f"dump {path.name} is truncated or corrupt: {exc}") from exc
+    arrays = {c: np.array(v).reshape(len(steps), atoms) for c, v in data.items()}
+    return np.array(steps, dtype=np.int64), arrays
+
+
+def read_probes(folder: Path, scene, name: str):
+    """Probe dump: (steps, velocity (T, P), displacement (T, P))."""
+    steps, cols = read_columns(Path(folder) / name, [VELOCITY, DISPLACEMENT], len(scene.probe_grains))
+    return steps, cols[VELOCITY], cols[DISPLACEMENT]
+
+
+def read_snapshots(folder: Path, scene, name: str):
+    """Snapshot dump: (steps, velocity (S, N))."""
+    if not len(scene.snapshot_steps):
+        return np.zeros(0, dtype=np.int64), np.zeros((0, scene.grains))
+    steps, cols = read_columns(Path(folder) / name, [VELOCITY], scene.grains)
+    return steps, cols[VELOCITY]
+
+
+def trajectory(scene, probes, snapshots) -> Trajectory:
+    """A Trajectory from what read_probes and read_snapshots return."""
+    steps, velocity, displacement = probes
+    snap_steps, snap_v = snapshots
+    return Trajectory(time=steps * scene.dt, grain=scene.probe_grains.copy(), velocity=velocity,
+                      displacement=displacement,
+                      snapshot_time=np.asarray(snap_steps, dtype=float) * scene.dt,
+                      snapshot_velocity=snap_v)
+
+
+def read_run(folder: Path, scene, probe_dump: str, snapshot_dump: str) -> Trajectory:
+    """The run's probe series and snapshots as a Trajectory."""
+    return trajectory(scene, read_probes(folder, scene, probe_dump),
+                      read_snapshots(folder, scene, snapshot_dump))

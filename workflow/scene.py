@@ -1,0 +1,395 @@
+"""A scene: every input of one run, checked once, with what it implies.
+
+The chain is vertical, grain 1 at the top, depth measured downward in grains.
+Contact ``n`` sits below grain ``n``; contact ``N`` presses on the fixed floor.
+Inputs are in the paper's program units (length 1e-5 m, mass 2.36e-5 kg,
+time 1.0102e-3 s, so ``g = 1``). Derived values are properties, and
+``Scene.derived()`` lists every one that the run records.
+
+>>> from workflow.scene import Scene
+>>> s = Scene(grains=1000, v_impulse=1e-3)
+>>> round(float(s.static_overlaps[-1]), 4)  # floor contact, Eq. 4
+0.3149
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from functools import cached_property
+
+import numpy as np
+
+from . import contact, theory
+from .errors import InputError
+
+ENGINES = ("lammps", "reference")
+TABLE_STYLES = ("spline", "linear")
+
+# Step: this fraction of velocity Verlet's stability limit 2/omega_max, with
+# omega_max = 2 sqrt(k_max/m) the chain's highest normal-mode frequency. The
+# limit itself keeps the run bounded; the fraction sets the phase error
+# (omega dt)**2 / 24 per period of the fastest mode to ~3e-4, and keeps the
+# count of rounded position updates (LAMMPS rounds each to an ulp) low.
+STEP_FRACTION = 0.045
+# Table: overlap spacing at most this fraction of the smallest overlap that
+# carries the signal, so the cubic spline's error (5/384) (h/delta)**4 is ~1e-8.
+TABLE_SPACING_FRACTION = 1.0 / 40.0
+TABLE_MARGIN = 1.05          # headroom on the (rigorous) largest-overlap bound
+COMPACT_DIAMETER = 1.5       # compact deck: contact distance / max_overlap
+COMPACT_TYPES = 6            # compact deck: atom types cycled down the chain
+# LAMMPS splines F(r)/r against r**2 at run time; where r is small (a compact
+# deck) that function is steep, so its knots must be close relative to r**2.
+RSQ_RELATIVE_SPACING = 1.0 / 400.0
+COMPACT_SKIN = 0.1           # compact deck: neighbour skin / max_overlap
+MAX_OVERLAP_FRACTION = 0.5   # overlaps beyond half a diameter: the model is invalid
+PEAK_LAG_GRAINS = 4.0        # leading peak trails the sound front by ~4 h**(1/3) grains
+FIT_FROM_FRACTION = 1.0 / 24.0   # fits start at this fraction of the measured depth
+PROBES_ABOVE = 6             # probes between grain 1 and the fit range
+SAMPLES_PER_PERIOD = 16      # quartic peak refinement: peaks to ~2e-4 at 16 per period
+REFLECTION_GUARD = 1.1       # the floor's echo must stay this far (in time) from the last sample
+
+
+def _finite(name, value, *, positive=False, nonnegative=False, integer=False):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(name, value, "expected a number")
+    if not math.isfinite(value):
+        raise InputError(name, value, "expected a finite number")
+    if integer and int(value) != value:
+        raise InputError(name, value, "expected a whole number")
+    if positive and not value > 0:
+        raise InputError(name, value, "expected a number > 0")
+    if nonnegative and not value >= 0:
+        raise InputError(name, value, "expected a number >= 0")
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """Every input of one run of the vertical chain.
+
+    p, eta: contact law ``F = eta * delta**p``. mass, diameter: the equal grains.
+    gravity: ``g`` (0 is the horizontal chain). grains: ``N``, the chain's length.
+    v_impulse: velocity given to grain 1, downward. timestep, duration, depth
+    (deepest measured grain): ``None`` lets the scene choose (see ``derived``).
+    probes: probe grains log-spaced over the fit range (a few more sit above it).
+    snapshots: whole-chain velocity snapshots, when the leading peak is at
+    log-spaced depths. table_points / table_style:
+    the LAMMPS table (``None`` chooses the length). engine: ``lammps`` (cross-checked
+    against the reference) or ``reference`` alone. crosscheck_tolerance: the
+    largest allowed ``max|dv| / max|v|`` at a probe. compact_deck: write the
+    deck with contact distance ``deck_diameter`` instead of ``diameter`` (see there).
+    """
+
+    p: float = 1.5
+    eta: float = 5657.0
+    mass: float = 1.0
+    diameter: float = 100.0
+    gravity: float = 1.0
+    grains: int = 3000
+    v_impulse: float = 1e-3
+    timestep: float | None = None
+    duration: float | None = None
+    depth: int | None = None
+    probes: int = 24
+    snapshots: int = 32
+    table_points: int | None = None
+    table_style: str = "spline"
+    engine: str = "lammps"
+    crosscheck_tolerance: float = 1e-5
+    compact_deck: bool = True
+
+    def __post_init__(self):
+        _finite("p", self.p, positive=True)
+        _finite("eta", self.eta, positive=True)
+        _finite("mass", self.mass, positive=True)
+        _finite("diameter", self.diameter, positive=True)
+        _finite("gravity", self.gravity, nonnegative=True)
+        _finite("grains", self.grains, positive=True, integer=True)
+        _finite("v_impulse", self.v_impulse, nonnegative=True)
+        _finite("probes", self.probes, positive=True, integer=True)
+        _finite("snapshots", self.snapshots, nonnegative=True, integer=True)
+        _finite("crosscheck_tolerance", self.crosscheck_tolerance, positive=True)
+        for name in ("p", "eta", "mass", "diameter", "gravity", "v_impulse", "crosscheck_tolerance"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+        object.__setattr__(self, "grains", int(self.grains))
+        object.__setattr__(self, "probes", int(self.probes))
+        object.__setattr__(self, "snapshots", int(self.snapshots))
+        if self.engine not in ENGINES:
+            raise InputError("engine", self.engine, f"expected one of {', '.join(ENGINES)}")
+        if self.table_style not in TABLE_STYLES:
+            raise InputError("table_style", self.table_style,
+                             f"expected one of {', '.join(TABLE_STYLES)}")
+        if self.gravity == 0.0 and self.v_impulse == 0.0:
+            raise InputError("v_impulse", self.v_impulse,
+                             "a horizontal chain (gravity 0) needs an impulse > 0")
+        if self.timestep is not None:
+            _finite("timestep", self.timestep, positive=True)
+            object.__setattr__(self, "timestep", float(self.timestep))
+            if self.timestep >= self.stability_limit:
+                raise InputError("timestep", self.timestep,
+                                 f"must be below the stability limit {self.stability_limit:.4g} "
+                                 f"(2/omega_max); the scene would choose {self.auto_timestep:.4g}")
+        if self.duration is not None:
+            _finite("duration", self.duration, positive=True)
+            object.__setattr__(self, "duration", float(self.duration))
+        if self.table_points is not None:
+            _finite("table_points", self.table_points, integer=True)
+            if not 100 <= self.table_points <= 5_000_000:
+                raise InputError("table_points", self.table_points, "expected 100 to 5000000")
+            object.__setattr__(self, "table_points", int(self.table_points))
+        if self.depth is not None:
+            _finite("depth", self.depth, positive=True, integer=True)
+            object.__setattr__(self, "depth", int(self.depth))
+            if self.depth > self.grains:
+                raise InputError("depth", self.depth, f"expected at most grains = {self.grains}")
+            if self.duration is None and self.depth > self.auto_depth:
+                raise InputError("depth", self.depth,
+                                 f"the floor's reflection reaches it before the signal has passed; "
+                                 f"at most {self.auto_depth} for {self.grains} grains")
+        if self.max_overlap >= MAX_OVERLAP_FRACTION * self.diameter:
+            raise InputError("v_impulse", self.v_impulse,
+                             f"overlaps would reach {self.max_overlap:.3g}, beyond the model's "
+                             f"validity (less than half the diameter, {MAX_OVERLAP_FRACTION * self.diameter:g})")
+
+    def replace(self, **changes) -> "Scene":
+        """A copy with some inputs changed (checked again)."""
+        return dataclasses.replace(self, **changes)
+
+    def inputs(self) -> dict:
+        return dataclasses.asdict(self)
+
+    # -- statics (Eq. 4) -------------------------------------------------
+    @cached_property
+    def static_overlaps(self) -> np.ndarray:
+        """Equilibrium overlap of contact n (n = 1..N, N is the floor): (m g n / eta)**(1/p)."""
+        n = np.arange(1, self.grains + 1, dtype=float)
+        return (self.mass * self.gravity * n / self.eta) ** (1.0 / self.p)
+
+    @cached_property
+    def deck_diameter(self) -> float:
+        """Contact distance written into the deck.
+
+        The diameter enters Eq. 1 only through the overlap ``D0 - (z_{n+1} - z_n)``:
+        shifting grain n by ``(n - 1)(D0 - D0')`` maps a chain of diameter D0 onto
+        one of diameter D0' with the same overlaps, forces and motion, exactly.
+        LAMMPS stores absolute coordinates and rounds every position update to
+        an ulp of them, a noise that grows with the chain's extent (a 3000-grain
+        chain of D0 = 100 spans 3e5, and its rounding alone puts LAMMPS 1e-4
+        away from the reference). With ``compact_deck`` the deck uses
+        ``D0' = 1.5 * max_overlap``; grains then sit closer than a contact
+        distance to their second neighbours, which ``deck_types`` keeps apart.
+        """
+        if not self.compact_deck:
+            return self.diameter
+        return min(self.diameter, COMPACT_DIAMETER * self.max_overlap)
+
+    @property
+    def deck_types(self) -> int:
+        """Atom types cycled down the chain: grain n has type ``(n - 1) % K + 1``.
+
+        Only types adjacent in the cycle interact (the deck excludes every
+        other pair from the neighbour list), so the nearest same-class pair
+        beyond a contact is K - 1 grains apart: at least
+        ``(K - 1)(D0' - max_overlap)``, beyond the cutoff plus skin.
+        """
+        return COMPACT_TYPES if self.deck_diameter < self.diameter else 1
+
+    @property
+    def deck_skin(self) -> float:
+        """Neighbour skin: any gap wider than skin/2 triggers a (cheap) rebuild."""
+        if self.deck_types > 1:
+            return COMPACT_SKIN * self.max_overlap
+        return 0.25 * self.deck_diameter
+
+    @cached_property
+    def static_positions(self) -> np.ndarray:
+        """Equilibrium depth coordinate, as written in the deck, of grains 1..N and
+        the floor (N + 1 values), for the contact distance ``deck_diameter``.
+
+        The chain is centred on zero: rounding of a coordinate is half an ulp
+        of its magnitude, so centring halves the largest one.
+        """
+        gaps = self.deck_diameter - self.static_overlaps
+        z = np.concatenate([[0.0], np.cumsum(gaps)])
+        return z - np.round(0.5 * z[-1])
+
+    # -- dynamics bounds -------------------------------------------------
+    @cached_property
+    def dynamic_overlap(self) -> float:
+        """Bound on the extra compression of any contact (see contact.max_dynamic_overlap)."""
+        budget = 0.5 * self.mass * self.v_impulse ** 2
+        return contact.max_dynamic_overlap(budget, self.eta, self.p, float(self.static_overlaps[-1]))
+
+    @cached_property
+    def max_overlap(self) -> float:
+        """Largest overlap the table covers: floor contact plus the dynamic bound, with margin."""
+        return TABLE_MARGIN * (float(self.static_overlaps[-1]) + self.dynamic_overlap)
+
+    @cached_property
+    def omega_max(self) -> float:
+        """Highest normal-mode frequency, 2 sqrt(k_max / m), at the stiffest overlap reachable."""
+        delta = float(self.static_overlaps[-1]) + self.dynamic_overlap
+        return 2.0 * math.sqrt(float(contact.stiffness(delta, self.eta, self.p)) / self.mass)
+
+    @property
+    def stability_limit(self) -> float:
+        return 2.0 / self.omega_max
+
+    @property
+    def auto_timestep(self) -> float:
+        return STEP_FRACTION * self.stability_limit
+
+    @property
+    def dt(self) -> float:
+        return self.timestep if self.timestep is not None else self.auto_timestep
+
+    # -- table -----------------------------------------------------------
+    @cached_property
+    def table_spacing_target(self) -> float:
+        """Overlap spacing: a fraction of the smallest overlap that carries the signal."""
+        scale = max(float(self.static_overlaps[0]), 0.01 * self.dynamic_overlap)
+        return TABLE_SPACING_FRACTION * scale
+
+    @cached_property
+    def table_length(self) -> int:
+        """Knots, evenly spaced in r**2 from ``(D0' - max_overlap)**2`` to ``D0'**2``.
+
+        The spacing meets two bounds: in overlap, ``table_spacing_target`` near
+        contact (where d(r**2) = 2 r dr is widest in r terms), and relative to
+        the smallest r**2, ``RSQ_RELATIVE_SPACING``.
+        """
+        if self.table_points is not None:
+            return self.table_points
+        d0 = self.deck_diameter
+        g_lo, g_hi = (d0 - self.max_overlap) ** 2, d0 * d0
+        dg = min(g_lo * RSQ_RELATIVE_SPACING, 2.0 * (d0 - self.max_overlap) * self.table_spacing_target)
+        n = math.ceil((g_hi - g_lo) / dg) + 1
+        return int(min(max(n, 1000), 2_000_000))
+
+    # -- where and how long to look --------------------------------------
+    def travel_time(self, h, speed_factor: float = 1.0, v_grain: float | None = None) -> float:
+        """Time for the leading signal to reach depth h, moving at the larger of the
+        linear sound speed and the solitary-wave speed of grain velocity v_grain."""
+        v = self.v_impulse if v_grain is None else v_grain
+        V = speed_factor * theory.solitary_speed(v, self.p, self.eta, self.mass)
+        if self.gravity == 0.0 or self.p == 1.0:
+            c0 = math.sqrt(self.eta / self.mass) if self.p == 1.0 else 0.0
+            return h / (speed_factor * max(c0, V))
+        A = speed_factor * theory.sound_speed_coefficient(self.p, self.eta, self.mass, self.gravity)
+        s = (self.p - 1.0) / (2.0 * self.p)
+        h_star = (V / A) ** (1.0 / s) if V > 0 else 0.0   # where sound overtakes the soliton
+        if h <= h_star:
+            return h / V
+        t_star = h_star / V if V > 0 else 0.0
+        return t_star + (h ** (1 - s) - h_star ** (1 - s)) / ((1 - s) * A)
+
+    def peak_time(self, h) -> float:
+        """Planning estimate of when the leading peak has passed depth h.
+
+        The slow bound: half the impulse for the soliton, and for the linear
+        wave the leading lobe trailing the sound front by PEAK_LAG_GRAINS
+        * h**(1/3) grains (its width grows as h**(1/3), Eq. 25).
+        """
+        t = self.travel_time(h, v_grain=0.5 * self.v_impulse)
+        if self.gravity > 0.0:
+            c = theory.sound_speed_coefficient(self.p, self.eta, self.mass, self.gravity)
+            c *= h ** ((self.p - 1.0) / (2.0 * self.p))
+            t += PEAK_LAG_GRAINS * (h + 1.0) ** (1.0 / 3.0) / max(c, 1e-300) * 2.0
+        return t
+
+    def echo_time(self, h) -> float:
+        """Earliest time anything reflected by the floor can be back at depth h (fast bound)."""
+        fast = dict(speed_factor=1.2)
+        return 2.0 * self.travel_time(self.grains, **fast) - self.travel_time(h, **fast)
+
+    @cached_property
+    def auto_depth(self) -> int:
+        """Deepest grain whose leading peak passes before the floor's echo arrives."""
+        lo, hi = 1, self.grains
+        if REFLECTION_GUARD * self.peak_time(lo) > self.echo_time(lo):
+            return 1
+        while hi - lo > 1:
+            mid = (lo + hi) // 2
+            ok = REFLECTION_GUARD * self.peak_time(mid) <= self.echo_time(mid)
+            lo, hi = (mid, hi) if ok else (lo, mid)
+        return hi if REFLECTION_GUARD * self.peak_time(hi) <= self.echo_time(hi) else lo
+
+    @property
+    def measured_depth(self) -> int:
+        return self.depth if self.depth is not None else self.auto_depth
+
+    @property
+    def run_time(self) -> float:
+        if self.duration is not None:
+            return self.duration
+        return REFLECTION_GUARD * self.peak_time(self.measured_depth)
+
+    @property
+    def steps(self) -> int:
+        return max(1, int(math.ceil(self.run_time / self.dt)))
+
+    @property
+    def fit_from(self) -> float:
+        """Shallowest depth fitted: past the impulse's transient near the top."""
+        return float(max(10, round(FIT_FROM_FRACTION * self.measured_depth)))
+
+    @cached_property
+    def probe_grains(self) -> np.ndarray:
+        """Probe grains, 1-based from the top: ``probes`` log-spaced over the fit
+        range (fit_from to the measured depth) and PROBES_ABOVE above it."""
+        depth = self.measured_depth
+        lo = min(self.fit_from, depth)
+        above = np.geomspace(1, lo, PROBES_ABOVE + 1)[:-1] if lo > 1 else np.zeros(0)
+        fitted = np.geomspace(lo, depth, self.probes)
+        return np.unique(np.round(np.concatenate([above, fitted])).astype(int))
+
+    @cached_property
+    def sample_every(self) -> int:
+        """Steps between probe samples: SAMPLES_PER_PERIOD per period of the fastest
+        signal a probe sees (the top contact's, or the impulse's collision time)."""
+        delta = float(self.static_overlaps[0]) + self.dynamic_overlap
+        k = float(contact.stiffness(max(delta, float(self.static_overlaps[0])), self.eta, self.p))
+        period = 2.0 * math.pi / math.sqrt(k / self.mass)
+        if self.dynamic_overlap > 0 and self.v_impulse > 0:
+            period = min(period, 4.0 * self.dynamic_overlap / self.v_impulse)
+        return max(1, int(period / SAMPLES_PER_PERIOD / self.dt))
+
+    @cached_property
+    def snapshot_steps(self) -> np.ndarray:
+        """Steps of whole-chain snapshots: when the leading peak is at log-spaced depths."""
+        if self.snapshots == 0:
+            return np.zeros(0, dtype=int)
+        depths = np.geomspace(max(2.0, self.measured_depth / 100.0), self.measured_depth,
+                              self.snapshots)
+        steps = np.array([round(min(self.peak_time(h) / REFLECTION_GUARD, self.run_time) / self.dt)
+                          for h in depths], dtype=int)
+        return np.unique(np.clip(steps, 1, self.steps))
+
+    def derived(self) -> dict:
+        """Every derived value the run records in scene.json."""
+        return {
+            "static_overlap_top": float(self.static_overlaps[0]),
+            "static_overlap_floor": float(self.static_overlaps[-1]),
+            "dynamic_overlap_bound": self.dynamic_overlap,
+            "table_overlap_range": [0.0, self.max_overlap],
+            "table_length": self.table_length,
+            "table_spacing_rsq": (self.deck_diameter ** 2 - (self.deck_diameter - self.max_overlap) ** 2)
+                                 / (self.table_length - 1),
+            "omega_max": self.omega_max,
+            "stability_limit": self.stability_limit,
+            "timestep": self.dt,
+            "timestep_chosen": self.timestep is None,
+            "steps": self.steps,
+            "run_time": self.steps * self.dt,
+            "measured_depth": self.measured_depth,
+            "echo_time_at_depth": self.echo_time(self.measured_depth),
+            "probe_grains": self.probe_grains.tolist(),
+            "fit_from": self.fit_from,
+            "sample_every": self.sample_every,
+            "sample_interval": self.sample_every * self.dt,
+            "snapshot_steps": self.snapshot_steps.tolist(),
+            "simulated_grains": self.grains,
+            "deck_diameter": self.deck_diameter,
+            "deck_types": self.deck_types,
+            "deck_skin": self.deck_skin,
+        }

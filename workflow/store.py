@@ -1,0 +1,93 @@
+"""Atomic outputs: a run is built in a hidden staging folder and published by
+rename, so a folder that exists under its own name is always complete."""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import json
+import math
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+
+def _clean(obj):
+    """JSON-ready: NaN and inf become null, numpy scalars plain numbers."""
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _clean(obj.tolist())
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
+
+
+def json_text(obj) -> str:
+    return json.dumps(_clean(obj), indent=2, allow_nan=False) + "\n"
+
+
+def write_json(path: Path, obj) -> None:
+    Path(path).write_text(json_text(obj))
+
+
+def write_csv(path: Path, rows, columns) -> None:
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
+    w.writeheader()
+    for row in rows:
+        w.writerow({k: ("" if isinstance(v, float) and not math.isfinite(v) else
+                        (int(v) if k == "grain" else repr(float(v)))) for k, v in row.items()})
+    Path(path).write_text(buf.getvalue())
+
+
+def check_writable(out: Path) -> Path:
+    """Resolve ``out`` and make sure its parent can hold it; refuse otherwise."""
+    out = Path(out).expanduser().resolve()
+    if out.exists() and not out.is_dir():
+        raise InputError("--out", str(out), "expected a folder, and this is a file")
+    parent = out.parent
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError("--out", str(out), f"cannot create its parent folder ({exc.strerror})")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise InputError("--out", str(out), "its parent folder is not writable")
+    return out
+
+
+@contextlib.contextmanager
+def staging(out: Path):
+    """A fresh hidden folder beside ``out``; removed if the block fails."""
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def publish(tmp: Path, out: Path) -> None:
+    """Replace ``out`` with ``tmp`` by two renames; the old folder goes last."""
+    old = None
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+        os.rename(out, old / "run")
+    os.rename(tmp, out)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def save_npz(path: Path, arrays: dict) -> None:
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
