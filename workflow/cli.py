@@ -50,7 +50,7 @@ OPTIONS = {   # scene field -> help
     "probes": "number of probe grains log-spaced over the fit range (default 24)",
     "snapshots": "number of whole-chain snapshots (default 32)",
     "table_points": "length of the LAMMPS contact table (default: chosen from the overlaps)",
-    "crosscheck_tolerance": "largest allowed max|dv|/max|v| between LAMMPS and the reference (default 1e-5)",
+    "crosscheck_tolerance": "largest allowed max|dv|/max|v| between LAMMPS and the reference (default 2e-5)",
 }
 
 

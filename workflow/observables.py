@@ -41,7 +41,8 @@ def _vertex(y: np.ndarray, i: int) -> tuple[float, float]:
     the polynomial through the five samples i-2..i+2 (three at the record's ends).
 
     A quartic interpolant's error is O((omega dt)**5) against the parabola's
-    O((omega dt)**3), so 16 samples per period give peaks to ~1e-5.
+    O((omega dt)**3); at 16 samples per period peak heights agree with 48 per
+    period to 2e-4 on the default scene.
     """
     lo, hi = max(0, i - 2), min(len(y), i + 3)
     x = np.arange(lo, hi) - i

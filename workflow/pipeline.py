@@ -142,80 +142,85 @@ def _run_engines(scene: Scene, folder: Path, progress):
     return ref, outcome.get("engine_s", 0.0), outcome.get("version")
 
 
+def _analyse(scene: Scene, tmp: Path, ref, progress):
+    """The run's trajectory, peaks and cross-check; both figures drawn on the way.
+
+    With LAMMPS, a child process reads the snapshot dump and draws Fig. 1
+    while this one reads the probes and draws Fig. 2, which needs no snapshot.
+    """
+    from . import plots
+    if scene.engine == "lammps":
+        from . import dumps   # MDAnalysis is imported only when a dump is read
+        progress("reading dumps")
+        snapshot_job = _in_child(_snapshots_and_figure, tmp, scene, tmp / FILES["snapshots_png"])
+        probes = dumps.read_probes(tmp, scene, deck.PROBE_DUMP)
+        peaks = observables.measure_probes(probes[0] * scene.dt, scene.probe_grains, probes[1],
+                                           probes[2], scene.v_impulse)
+    else:
+        traj = ref.trajectory
+        plots.save(plots.snapshots(traj.snapshot_time, traj.snapshot_velocity, scene),
+                   tmp / FILES["snapshots_png"])
+        peaks = observables.measure_probes(traj.time, traj.grain, traj.velocity,
+                                           traj.displacement, scene.v_impulse)
+    progress("fits and plots")
+    plots.save(plots.peaks(peaks, fits.fit_peaks(peaks, scene), scene), tmp / FILES["peaks_png"])
+    if scene.engine == "lammps":
+        snapshots, widths = snapshot_job()
+        traj = dumps.trajectory(scene, probes, snapshots)
+        check = crosscheck.compare(traj, ref.trajectory, scene.v_impulse,
+                                   scene.crosscheck_tolerance)
+    else:
+        widths = observables.snapshot_widths(traj.snapshot_velocity, scene.v_impulse)
+        check = {"status": "not run", "max_rel_velocity_diff": None,
+                 "reason": "engine is the reference integrator"}
+    return traj, observables.with_widths(peaks, *widths), check
+
+
 def run_scene(scene: Scene, out, progress=lambda msg: None) -> RunResult:
+    """Run ``scene`` into the folder ``out`` (replaced only by a complete run)."""
     t_start = time.perf_counter()
     out = store.check_writable(out)
     with store.staging(out) as tmp:
         for name, text in deck.build(scene).items():
             (tmp / name).write_text(text)
         ref, engine_s, lammps_version = _run_engines(scene, tmp, progress)
-        from . import plots
-        if scene.engine == "lammps":
-            progress("reading dumps")
-            from . import dumps   # MDAnalysis is imported only when a dump is read
-            snapshot_job = _in_child(_snapshots_and_figure, tmp, scene, tmp / FILES["snapshots_png"])
-            probes = dumps.read_probes(tmp, scene, deck.PROBE_DUMP)
-            time_axis = probes[0] * scene.dt
-            peaks = observables.measure_probes(time_axis, scene.probe_grains, probes[1], probes[2],
-                                               scene.v_impulse)
-        else:
-            traj = ref.trajectory
-            plots.save(plots.snapshots(traj.snapshot_time, traj.snapshot_velocity, scene),
-                       tmp / FILES["snapshots_png"])
-            peaks = observables.measure_probes(traj.time, traj.grain, traj.velocity,
-                                               traj.displacement, scene.v_impulse)
-        progress("fits and plots")
-        plots.save(plots.peaks(peaks, fits.fit_peaks(peaks, scene), scene), tmp / FILES["peaks_png"])
-        if scene.engine == "lammps":
-            snapshots, widths = snapshot_job()
-            traj = dumps.trajectory(scene, probes, snapshots)
-            check = crosscheck.compare(traj, ref.trajectory, scene.v_impulse,
-                                       scene.crosscheck_tolerance)
-        else:
-            widths = observables.snapshot_widths(traj.snapshot_velocity, scene.v_impulse)
-            check = {"status": "not run", "max_rel_velocity_diff": None,
-                     "reason": "engine is the reference integrator"}
-        peaks = observables.with_widths(peaks, *widths)
+        traj, peaks, check = _analyse(scene, tmp, ref, progress)
         fitted = fits.fit_peaks(peaks, scene)
         th = theory.weak_exponents(scene.p)
-        failed = check["status"] == "failed"
-        status = "failed" if failed else "ok"
+        status = "failed" if check["status"] == "failed" else "ok"
 
         store.save_npz(tmp / FILES["probes"], traj.probes_npz())
         store.write_csv(tmp / FILES["peaks"], peaks.rows(), observables.COLUMNS)
-        lo, hi = fits.default_range(scene)
         store.write_json(tmp / FILES["fit"], {
-            "status": status, "fit_range_requested": [lo, hi],
+            "status": status, "fit_range_requested": list(fits.default_range(scene)),
             "range_shift_factor": fits.SHIFT, "exponents": fitted, "theory_weak": th,
             "definitions": observables.__doc__.strip(),
         })
         store.write_json(tmp / FILES["crosscheck"], check)
-
         total = time.perf_counter() - t_start
         # overhead: what the user waits for beyond the slower engine (the two run at once)
         timings = {"engine_s": engine_s, "reference_s": ref.wall_s,
                    "overhead_s": total - max(engine_s, ref.wall_s), "total_s": total}
-        files = {k: str(out / v) for k, v in FILES.items()
-                 if (tmp / v).exists() or k == "scene"}
-        summary = {
-            "status": status,
-            "scene": {**scene.inputs(), "derived": scene.derived()},
-            "exponents": {q: (None if f is None else
-                              {k: f[k] for k in ("exponent", "stderr", "systematic", "fit_range")})
-                          for q, f in fitted.items()},
-            "theory_weak": th,
-            "crosscheck": {k: check.get(k) for k in ("status", "max_rel_velocity_diff", "tolerance")},
-            "timings": timings,
-            "files": files,
-        }
         store.write_json(tmp / FILES["scene"], {
             "status": status, "inputs": scene.inputs(), "derived": scene.derived(),
             "versions": _versions(lammps_version), "git_commit": _git_commit(),
-            "timings": timings, "reference": {"steps": ref.steps,
-                                              "force_evaluations": ref.force_evaluations},
+            "timings": timings,
+            "reference": {"steps": ref.steps, "force_evaluations": ref.force_evaluations},
         })
+        files = {k: str(out / v) for k, v in FILES.items() if (tmp / v).exists()}
         store.publish(tmp, out)
-    if failed:
+    summary = {
+        "status": status,
+        "scene": {**scene.inputs(), "derived": scene.derived()},
+        "exponents": {q: (None if f is None else
+                          {k: f[k] for k in ("exponent", "stderr", "systematic", "fit_range")})
+                      for q, f in fitted.items()},
+        "theory_weak": th,
+        "crosscheck": {k: check.get(k) for k in ("status", "max_rel_velocity_diff", "tolerance")},
+        "timings": timings,
+        "files": files,
+    }
+    if status == "failed":
         raise CrossCheckError(
             f"LAMMPS and the reference differ by {check.get('max_rel_velocity_diff', 'n/a')} "
             f"(relative velocity, grain {check.get('worst_grain')}), beyond the tolerance "

@@ -47,7 +47,7 @@ def peaks(pk, fitted: dict, scene, ax=None):
     ax.set_xlabel("depth h (grains)")
     ax.set_ylabel("peak (program units)")
     ax.set_title(f"p = {scene.p:g}, v_i = {scene.v_impulse:g}")
-    ax.legend(fontsize="small", frameon=False, loc="lower left")
+    ax.legend(fontsize="small", frameon=False, loc="upper right")
     return ax
 
 

@@ -47,6 +47,10 @@ PEAK_LAG_GRAINS = 4.0        # leading peak trails the sound front by ~4 h**(1/3
 FIT_FROM_FRACTION = 1.0 / 24.0   # fits start at this fraction of the measured depth
 PROBES_ABOVE = 6             # probes between grain 1 and the fit range
 SAMPLES_PER_PERIOD = 16      # quartic peak refinement: peaks to ~2e-4 at 16 per period
+# LAMMPS rounds every position update to an ulp of the grain's coordinate; on a
+# 3000-grain compact deck that leaves LAMMPS 5e-6 to 1e-5 (relative, weak impulse)
+# from the reference whatever the table. The run fails beyond twice that floor.
+CROSSCHECK_TOLERANCE = 2e-5
 REFLECTION_GUARD = 1.1       # the floor's echo must stay this far (in time) from the last sample
 
 
@@ -95,7 +99,7 @@ class Scene:
     table_points: int | None = None
     table_style: str = "spline"
     engine: str = "lammps"
-    crosscheck_tolerance: float = 1e-5
+    crosscheck_tolerance: float = CROSSCHECK_TOLERANCE
     compact_deck: bool = True
 
     def __post_init__(self):
