@@ -50,7 +50,19 @@ def test_deck_is_pure_and_round_trips():
     assert f"pair_style      table spline {s.table_length}" in inp
     assert f"addforce 0.0 0.0 {s.mass * s.gravity!r}" in inp
     assert f"velocity        top set 0.0 0.0 {s.v_impulse!r} units box" in inp
-    assert f"run             {s.steps}" in inp
+    runs = [int(line.split()[1]) for line in inp.splitlines() if line.startswith("run ")]
+    assert sum(runs) == s.steps and len(runs) == len(s.segment_ends)
+
+
+def test_segments_cover_the_run_and_its_samples():
+    s = Scene(grains=400)
+    ends = s.segment_ends
+    assert ends[-1] == s.steps and all(e % s.sample_every == 0 for e in ends[:-1])
+    from workflow import dumps
+    steps = np.concatenate([dumps.expected_probe_steps(s, k) for k in range(len(ends))])
+    assert np.array_equal(steps, np.arange(0, s.steps + 1, s.sample_every))
+    snaps = sum(deck.segment_snapshots(s), [])
+    assert snaps == [int(x) for x in s.snapshot_steps]
 
 
 def test_types_cycle_and_exclusions_cover_non_neighbours():

@@ -25,7 +25,7 @@ def test_quiet_chain_stays_at_rest(tmp_path):
     s = Scene(grains=1000, v_impulse=0.0, duration=15.0)
     res = pipeline.run_scene(s, tmp_path / "quiet")
     probes = np.load(tmp_path / "quiet" / "probes.npz")
-    steps, snaps = dumps.read_snapshots(tmp_path / "quiet", s, deck.SNAPSHOT_DUMP)
+    steps, snaps = dumps.read_snapshots(tmp_path / "quiet", s)
     assert probes["time"][-1] == pytest.approx(15.0, abs=s.dt * s.sample_every)
     # a carelessly sized table rings at 1e-4 (see the digest); the bar is 5e-7
     assert np.abs(probes["velocity"]).max() <= 5e-7
@@ -54,8 +54,8 @@ def test_weak_scene_matches_reference_and_files_are_complete(tmp_path):
 def test_dumps_are_read_at_full_precision(tmp_path):
     s = Scene(grains=100, duration=1.0)
     pipeline.run_scene(s, tmp_path / "r")
-    steps, v, d = dumps.read_probes(tmp_path / "r", s, deck.PROBE_DUMP)
-    lines = (tmp_path / "r" / deck.PROBE_DUMP).read_text().splitlines()
+    steps, v, d = dumps.read_probes(tmp_path / "r", s)
+    lines = (tmp_path / "r" / deck.PROBE_DUMP.format(k=0)).read_text().splitlines()
     k = lines.index("ITEM: ATOMS id x y z vz c_disp[3]")
     # the first frame's second probe, as written with 17 digits: parsed back exactly
     fields = lines[k + 2].split()
@@ -72,10 +72,13 @@ def test_deck_runs_unchanged_with_lmp(tmp_path):
     assert exe, "the lammps wheel ships an lmp executable"
     subprocess.run([exe, "-in", deck.INPUT, "-nocite", "-screen", "none"], cwd=tmp_path,
                    check=True, timeout=120)
-    standalone = (tmp_path / deck.PROBE_DUMP).read_text()
-    (tmp_path / deck.PROBE_DUMP).unlink()
+    dumped = sorted(tmp_path.glob("*.dump"))
+    assert len(dumped) > len(s.segment_ends)        # probes and snapshots, per segment
+    standalone = {f.name: f.read_text() for f in dumped}
+    for f in dumped:
+        f.unlink()
     engine.run_lammps(tmp_path, deck.INPUT)
-    assert (tmp_path / deck.PROBE_DUMP).read_text() == standalone
+    assert {f.name: f.read_text() for f in sorted(tmp_path.glob("*.dump"))} == standalone
 
 
 def test_lammps_errors_carry_lammps_message(tmp_path):

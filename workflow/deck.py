@@ -20,9 +20,11 @@ from .scene import Scene
 INPUT = "in.granchain"
 DATA = "chain.data"
 TABLE = "contact.table"
-SCHEDULE = "snapshots.steps"
-PROBE_DUMP = "probes.dump"
-SNAPSHOT_DUMP = "snapshots.dump"
+# the run is cut into segments (scene.segment_ends); segment k writes its own
+# dump files, complete (closed by undump) as soon as segment k + 1 starts
+SCHEDULE = "snapshots.{k}.steps"
+PROBE_DUMP = "probes.{k}.dump"
+SNAPSHOT_DUMP = "snapshots.{k}.dump"
 LOG = "log.lammps"
 TABLE_KEYWORD = "CONTACT"
 
@@ -117,10 +119,42 @@ def data_text(scene: Scene) -> str:
     return "\n".join(lines) + "\n"
 
 
-def schedule_text(scene: Scene) -> str:
-    """Snapshot steps, one per line, read by a file-style variable."""
-    steps = list(scene.snapshot_steps) + [scene.steps + 1]   # sentinel past the run's end
-    return "\n".join(str(int(s)) for s in steps) + "\n"
+def segment_snapshots(scene: Scene) -> list[list[int]]:
+    """Snapshot steps falling in each segment (a step on a boundary belongs to
+    the segment it ends)."""
+    out, start = [], 0
+    for end in scene.segment_ends:
+        out.append([int(x) for x in scene.snapshot_steps if start < x <= end])
+        start = end
+    return out
+
+
+def schedule_text(steps: list[int], end: int) -> str:
+    """A segment's snapshot steps, one per line, read by a file-style variable,
+    and a sentinel past the segment's end."""
+    return "\n".join(str(int(x)) for x in [*steps, end + 1]) + "\n"
+
+
+def _segment_lines(scene: Scene, k: int, start: int, end: int, snaps: list[int]) -> list[str]:
+    lines = [
+        f"# segment {k}: steps {start} to {end}",
+        f"dump            probes probes custom {scene.sample_every} {PROBE_DUMP.format(k=k)} "
+        "id x y z vz c_disp[3]",
+        "dump_modify     probes sort id format float %.17g"
+        + (f" delay {start + 1}" if start else ""),   # step `start` closed the last segment
+    ]
+    if snaps:
+        lines += [
+            f"variable        snapfile file {SCHEDULE.format(k=k)}",
+            "variable        snapstep equal next(snapfile)",
+            f"dump            snapshots chain custom 1 {SNAPSHOT_DUMP.format(k=k)} id x y z vz",
+            "dump_modify     snapshots sort id format float %.17g every v_snapstep first no",
+        ]
+    lines.append(f"run             {end - start}")
+    lines.append("undump          probes")
+    if snaps:
+        lines += ["undump          snapshots", "variable        snapfile delete"]
+    return lines + [""]
 
 
 def input_text(scene: Scene) -> str:
@@ -160,23 +194,19 @@ def input_text(scene: Scene) -> str:
         "",
         f"timestep        {fmt(scene.dt)}",
         "thermo          0",
-        f"dump            probes probes custom {scene.sample_every} {PROBE_DUMP} id x y z vz c_disp[3]",
-        "dump_modify     probes sort id format float %.17g",
+        "",
     ]
-    if len(scene.snapshot_steps):
-        lines += [
-            f"variable        snapfile file {SCHEDULE}",
-            "variable        snapstep equal next(snapfile)",
-            f"dump            snapshots chain custom 1 {SNAPSHOT_DUMP} id x y z vz",
-            "dump_modify     snapshots sort id format float %.17g every v_snapstep first no",
-        ]
-    lines += ["", f"run             {scene.steps}", ""]
+    start = 0
+    for k, (end, snaps) in enumerate(zip(scene.segment_ends, segment_snapshots(scene))):
+        lines += _segment_lines(scene, k, start, end, snaps)
+        start = end
     return "\n".join(lines)
 
 
 def build(scene: Scene) -> dict[str, str]:
     """Every file of the deck, by name."""
     files = {INPUT: input_text(scene), DATA: data_text(scene), TABLE: table_text(scene)}
-    if len(scene.snapshot_steps):
-        files[SCHEDULE] = schedule_text(scene)
+    for k, (end, snaps) in enumerate(zip(scene.segment_ends, segment_snapshots(scene))):
+        if snaps:
+            files[SCHEDULE.format(k=k)] = schedule_text(snaps, end)
     return files

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import deck
 from .errors import EngineError
 from .trajectory import Trajectory
 
@@ -55,18 +56,51 @@ def read_columns(path: Path, columns: list[str], atoms: int) -> tuple[np.ndarray
     return np.array(steps, dtype=np.int64), arrays
 
 
-def read_probes(folder: Path, scene, name: str):
-    """Probe dump: (steps, velocity (T, P), displacement (T, P))."""
-    steps, cols = read_columns(Path(folder) / name, [VELOCITY, DISPLACEMENT], len(scene.probe_grains))
+def expected_probe_steps(scene, k: int) -> np.ndarray:
+    """Steps at which segment k samples the probes (step 0 belongs to segment 0)."""
+    ends = scene.segment_ends
+    start = ends[k - 1] if k else -1
+    every = scene.sample_every
+    first = (start // every + 1) * every
+    return np.arange(first, ends[k] + 1, every, dtype=np.int64)
+
+
+def read_probe_segment(folder: Path, scene, k: int):
+    """Segment k's probe dump: (steps, velocity (T, P), displacement (T, P))."""
+    steps, cols = read_columns(Path(folder) / deck.PROBE_DUMP.format(k=k),
+                               [VELOCITY, DISPLACEMENT], len(scene.probe_grains))
+    if not np.array_equal(steps, expected_probe_steps(scene, k)):
+        raise EngineError(f"{deck.PROBE_DUMP.format(k=k)} holds steps {steps[:1]}..{steps[-1:]} "
+                          f"({len(steps)} frames), not the scene's; the run is incomplete")
     return steps, cols[VELOCITY], cols[DISPLACEMENT]
 
 
-def read_snapshots(folder: Path, scene, name: str):
-    """Snapshot dump: (steps, velocity (S, N))."""
-    if not len(scene.snapshot_steps):
+def read_snapshot_segment(folder: Path, scene, k: int):
+    """Segment k's snapshots: (steps, velocity (S, N)); empty where it has none."""
+    want = deck.segment_snapshots(scene)[k]
+    if not want:
         return np.zeros(0, dtype=np.int64), np.zeros((0, scene.grains))
-    steps, cols = read_columns(Path(folder) / name, [VELOCITY], scene.grains)
+    steps, cols = read_columns(Path(folder) / deck.SNAPSHOT_DUMP.format(k=k), [VELOCITY],
+                               scene.grains)
+    if list(steps) != want:
+        raise EngineError(f"{deck.SNAPSHOT_DUMP.format(k=k)} holds {len(steps)} snapshots, "
+                          f"expected {len(want)}; the run is incomplete")
     return steps, cols[VELOCITY]
+
+
+def join(parts) -> tuple:
+    """Concatenate per-segment tuples of arrays along the first axis."""
+    return tuple(np.concatenate(arrays) for arrays in zip(*parts))
+
+
+def read_probes(folder: Path, scene):
+    """Every segment's probes: (steps, velocity (T, P), displacement (T, P))."""
+    return join(read_probe_segment(folder, scene, k) for k in range(len(scene.segment_ends)))
+
+
+def read_snapshots(folder: Path, scene):
+    """Every segment's snapshots: (steps, velocity (S, N))."""
+    return join(read_snapshot_segment(folder, scene, k) for k in range(len(scene.segment_ends)))
 
 
 def trajectory(scene, probes, snapshots) -> Trajectory:
@@ -79,7 +113,6 @@ def trajectory(scene, probes, snapshots) -> Trajectory:
                       snapshot_velocity=snap_v)
 
 
-def read_run(folder: Path, scene, probe_dump: str, snapshot_dump: str) -> Trajectory:
+def read_run(folder: Path, scene) -> Trajectory:
     """The run's probe series and snapshots as a Trajectory."""
-    return trajectory(scene, read_probes(folder, scene, probe_dump),
-                      read_snapshots(folder, scene, snapshot_dump))
+    return trajectory(scene, read_probes(folder, scene), read_snapshots(folder, scene))

@@ -99,7 +99,7 @@ def _in_child(fn, *args):
         try:
             kind, value = recv.recv()
         except EOFError:
-            raise EngineError("the process reading the snapshot dump died") from None
+            raise EngineError(f"the child process running {fn.__name__} died") from None
         finally:
             proc.join()
         if kind == "error":
@@ -108,17 +108,44 @@ def _in_child(fn, *args):
     return result
 
 
-def _snapshots_and_figure(folder: Path, scene: Scene, png: Path):
-    """Read the snapshot dump, measure the lobe widths and draw Fig. 1 (runs in a
-    child process, beside the probes' reading)."""
-    from . import dumps, plots
-    steps, velocity = dumps.read_snapshots(folder, scene, deck.SNAPSHOT_DUMP)
-    plots.save(plots.snapshots(steps * scene.dt, velocity, scene), png)
-    return (steps, velocity), observables.snapshot_widths(velocity, scene.v_impulse)
+def _draw_snapshots(times, velocity, scene: Scene, png: Path) -> None:
+    from . import plots
+    plots.save(plots.snapshots(times, velocity, scene), png)
+
+
+class _SegmentReader:
+    """Reads each finished segment's dumps while LAMMPS computes the next one.
+
+    Segment k's files are closed (undump) before segment k + 1 creates its
+    probe dump, so that file's existence says segment k is complete.
+    """
+
+    def __init__(self, scene: Scene, folder: Path):
+        self.scene, self.folder = scene, folder
+        self.count = len(scene.segment_ends)
+        self.probes, self.snapshots = [], []
+
+    def _read_next(self):
+        from . import dumps   # MDAnalysis is imported only when a dump is read
+        k = len(self.probes)
+        self.probes.append(dumps.read_probe_segment(self.folder, self.scene, k))
+        self.snapshots.append(dumps.read_snapshot_segment(self.folder, self.scene, k))
+
+    def poll(self):
+        while (len(self.probes) < self.count - 1 and
+               (self.folder / deck.PROBE_DUMP.format(k=len(self.probes) + 1)).exists()):
+            self._read_next()
+
+    def finish(self):
+        from . import dumps
+        while len(self.probes) < self.count:
+            self._read_next()
+        return dumps.join(self.probes), dumps.join(self.snapshots)
 
 
 def _run_engines(scene: Scene, folder: Path, progress):
-    """LAMMPS in a thread, the reference here; both at once."""
+    """LAMMPS in a thread, the reference here; both at once. Then, while LAMMPS
+    still runs, this core reads the dumps of its finished segments."""
     outcome = {}
 
     def lammps_job():
@@ -127,53 +154,50 @@ def _run_engines(scene: Scene, folder: Path, progress):
         except BaseException as exc:   # re-raised in the caller's thread
             outcome["error"] = exc
 
-    thread = None
+    thread = reader = None
     if scene.engine == "lammps":
         thread = threading.Thread(target=lammps_job, name="lammps", daemon=True)
         thread.start()
+        reader = _SegmentReader(scene, folder)
     progress(f"{'LAMMPS and the reference' if thread else 'reference'}: "
              f"{scene.grains} grains, {scene.steps} steps of {scene.dt:.3g}")
     ref = reference.run(scene)
     _warm_up()
     if thread is not None:
-        thread.join()
+        while thread.is_alive():
+            thread.join(0.02)
+            if "error" not in outcome:
+                reader.poll()
         if "error" in outcome:
             raise outcome["error"]
-    return ref, outcome.get("engine_s", 0.0), outcome.get("version")
+    return ref, reader, outcome.get("engine_s", 0.0), outcome.get("version")
 
 
-def _analyse(scene: Scene, tmp: Path, ref, progress):
-    """The run's trajectory, peaks and cross-check; both figures drawn on the way.
-
-    With LAMMPS, a child process reads the snapshot dump and draws Fig. 1
-    while this one reads the probes and draws Fig. 2, which needs no snapshot.
-    """
-    from . import plots
-    if scene.engine == "lammps":
-        from . import dumps   # MDAnalysis is imported only when a dump is read
-        progress("reading dumps")
-        snapshot_job = _in_child(_snapshots_and_figure, tmp, scene, tmp / FILES["snapshots_png"])
-        probes = dumps.read_probes(tmp, scene, deck.PROBE_DUMP)
-        peaks = observables.measure_probes(probes[0] * scene.dt, scene.probe_grains, probes[1],
-                                           probes[2], scene.v_impulse)
+def _analyse(scene: Scene, tmp: Path, ref, reader, progress):
+    """The run's trajectory, peaks and cross-check; both figures drawn on the way
+    (Fig. 1 in a child process while this one draws Fig. 2)."""
+    from . import dumps, plots
+    if reader is not None:
+        progress("reading the last dumps")
+        traj = dumps.trajectory(scene, *reader.finish())
     else:
         traj = ref.trajectory
-        plots.save(plots.snapshots(traj.snapshot_time, traj.snapshot_velocity, scene),
-                   tmp / FILES["snapshots_png"])
-        peaks = observables.measure_probes(traj.time, traj.grain, traj.velocity,
-                                           traj.displacement, scene.v_impulse)
+    fig1 = _in_child(_draw_snapshots, traj.snapshot_time, traj.snapshot_velocity, scene,
+                     tmp / FILES["snapshots_png"])
+    peaks = observables.measure_probes(traj.time, traj.grain, traj.velocity, traj.displacement,
+                                       scene.v_impulse)
     progress("fits and plots")
     plots.save(plots.peaks(peaks, fits.fit_peaks(peaks, scene), scene), tmp / FILES["peaks_png"])
-    if scene.engine == "lammps":
-        snapshots, widths = snapshot_job()
-        traj = dumps.trajectory(scene, probes, snapshots)
+    peaks = observables.with_widths(peaks, *observables.snapshot_widths(traj.snapshot_velocity,
+                                                                       scene.v_impulse))
+    if reader is not None:
         check = crosscheck.compare(traj, ref.trajectory, scene.v_impulse,
                                    scene.crosscheck_tolerance)
     else:
-        widths = observables.snapshot_widths(traj.snapshot_velocity, scene.v_impulse)
         check = {"status": "not run", "max_rel_velocity_diff": None,
                  "reason": "engine is the reference integrator"}
-    return traj, observables.with_widths(peaks, *widths), check
+    fig1()
+    return traj, peaks, check
 
 
 def run_scene(scene: Scene, out, progress=lambda msg: None) -> RunResult:
@@ -183,8 +207,8 @@ def run_scene(scene: Scene, out, progress=lambda msg: None) -> RunResult:
     with store.staging(out) as tmp:
         for name, text in deck.build(scene).items():
             (tmp / name).write_text(text)
-        ref, engine_s, lammps_version = _run_engines(scene, tmp, progress)
-        traj, peaks, check = _analyse(scene, tmp, ref, progress)
+        ref, reader, engine_s, lammps_version = _run_engines(scene, tmp, progress)
+        traj, peaks, check = _analyse(scene, tmp, ref, reader, progress)
         fitted = fits.fit_peaks(peaks, scene)
         th = theory.weak_exponents(scene.p)
         status = "failed" if check["status"] == "failed" else "ok"

@@ -46,6 +46,7 @@ MAX_OVERLAP_FRACTION = 0.5   # overlaps beyond half a diameter: the model is inv
 PEAK_LAG_GRAINS = 4.0        # leading peak trails the sound front by ~4 h**(1/3) grains
 FIT_FROM_FRACTION = 1.0 / 24.0   # fits start at this fraction of the measured depth
 PROBES_ABOVE = 6             # probes between grain 1 and the fit range
+SEGMENTS = 8                 # run segments, each with its own dump files
 SAMPLES_PER_PERIOD = 16      # quartic peak refinement: peaks to ~2e-4 at 16 per period
 # LAMMPS rounds every position update to an ulp of the grain's coordinate; on a
 # 3000-grain compact deck that leaves LAMMPS 5e-6 to 1e-5 (relative, weak impulse)
@@ -359,6 +360,17 @@ class Scene:
         return max(1, int(period / SAMPLES_PER_PERIOD / self.dt))
 
     @cached_property
+    def segment_ends(self) -> list[int]:
+        """Last step of each run segment: SEGMENTS equal parts on sample boundaries
+        (fewer for short runs), so the dumps of finished segments can be read
+        while LAMMPS computes the next."""
+        k = self.sample_every
+        samples = self.steps // k
+        count = max(1, min(SEGMENTS, samples // 50))
+        ends = [round(samples * (i + 1) / count) * k for i in range(count - 1)]
+        return [e for e in ends if 0 < e < self.steps] + [self.steps]
+
+    @cached_property
     def snapshot_steps(self) -> np.ndarray:
         """Steps of whole-chain snapshots: when the leading peak is at log-spaced depths."""
         if self.snapshots == 0:
@@ -392,6 +404,7 @@ class Scene:
             "sample_every": self.sample_every,
             "sample_interval": self.sample_every * self.dt,
             "snapshot_steps": self.snapshot_steps.tolist(),
+            "segment_ends": self.segment_ends,
             "simulated_grains": self.grains,
             "deck_diameter": self.deck_diameter,
             "deck_types": self.deck_types,
