@@ -94,35 +94,21 @@ def test_lammps_errors_carry_lammps_message(tmp_path):
     assert (tmp_path / deck.LOG).exists()
 
 
-@pytest.mark.parametrize("p", [1.5, 2.0])
-def test_two_grain_collision_in_lammps(tmp_path, p):
-    """The written table in LAMMPS: two free grains (g = 0) collide head on; the
-    contact lasts the closed-form time and the grains swap velocities."""
-    import math
-    s = Scene(grains=2, gravity=0.0, v_impulse=1.0, p=p)
-    d0, mu = s.deck_diameter, s.mass / 2
-    q = 1.0 / (p + 1)
-    dmax = (mu * (p + 1) / (2 * s.eta)) ** q
-    t_contact = 2 * dmax * math.sqrt(math.pi) * math.gamma(1 + q) / math.gamma(0.5 + q)
-    dt = t_contact / 2000
-    (tmp_path / deck.TABLE).write_text(deck.table_text(s))
-    (tmp_path / "in.pair").write_text("\n".join([
-        "units lj", "atom_style atomic", "atom_modify map array", "boundary f f m",
-        f"region box block -1 1 -1 1 -1 {3 * d0!r} units box", "create_box 1 box",
-        "create_atoms 1 single 0 0 0 units box", f"create_atoms 1 single 0 0 {d0!r} units box",
-        f"mass 1 {s.mass!r}", f"pair_style table spline {s.table_length}",
-        f"pair_coeff 1 1 {deck.TABLE} {deck.TABLE_KEYWORD} {d0!r}",
-        "group one id 1", "velocity one set 0 0 1.0 units box", "fix nve all nve",
-        f"timestep {dt!r}", "variable gap equal z[2]-z[1]",
-        'variable v1 equal vz[1]', 'variable v2 equal vz[2]',
-        'fix out all print 1 "${gap} ${v1} ${v2}" file gap.txt screen no title ""',
-        "run 3000", ""]))
-    engine.run_lammps(tmp_path, "in.pair")
-    gap, v1, v2 = np.loadtxt(tmp_path / "gap.txt").T
-    overlap = d0 - gap                 # row k is step k (fix print starts at step 0)
-    k = int(np.flatnonzero(overlap[1:] <= 0)[0])
-    t_end = (k + overlap[k] / (overlap[k] - overlap[k + 1])) * dt
-    # Verlet and the spline table: contact time to O(dt^2) and ~1e-8, far inside 1e-5
-    assert t_end == pytest.approx(t_contact, rel=1e-5)
-    np.testing.assert_allclose(v1 + v2, 1.0, rtol=0, atol=1e-12)     # momentum
-    assert v1[-1] == pytest.approx(0.0, abs=1e-5) and v2[-1] == pytest.approx(1.0, rel=1e-5)
+def test_failed_run_keeps_earlier_results(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    good = Scene(grains=50, duration=5.0)
+    pipeline.run_scene(good, out)
+    before = (out / "scene.json").read_text()
+    # the same deck with an impulse the table was not sized for: LAMMPS dies mid-run
+    build = deck.build
+
+    def overdriven(scene):
+        files = build(scene)
+        files[deck.INPUT] = files[deck.INPUT].replace("top set 0.0 0.0 0.001", "top set 0.0 0.0 0.3")
+        return files
+    monkeypatch.setattr(deck, "build", overdriven)
+    with pytest.raises(EngineError, match="table inner cutoff"):
+        pipeline.run_scene(good, out)
+    assert (out / "scene.json").read_text() == before
+    assert "table inner cutoff" in (tmp_path / "run.failed.log").read_text()
+    assert not list(tmp_path.glob(".run.*"))

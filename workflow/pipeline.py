@@ -204,11 +204,19 @@ def run_scene(scene: Scene, out, progress=lambda msg: None) -> RunResult:
     """Run ``scene`` into the folder ``out`` (replaced only by a complete run)."""
     t_start = time.perf_counter()
     out = store.check_writable(out)
+    if scene.run_time > scene.echo_time(scene.measured_depth):
+        progress(f"warning: the floor's echo reaches grain {scene.measured_depth} at "
+                 f"t = {scene.echo_time(scene.measured_depth):.3g}, before the run's end")
     with store.staging(out) as tmp:
         for name, text in deck.build(scene).items():
             (tmp / name).write_text(text)
-        ref, reader, engine_s, lammps_version = _run_engines(scene, tmp, progress)
-        traj, peaks, check = _analyse(scene, tmp, ref, reader, progress)
+        try:
+            ref, reader, engine_s, lammps_version = _run_engines(scene, tmp, progress)
+            traj, peaks, check = _analyse(scene, tmp, ref, reader, progress)
+        except EngineError as exc:
+            kept = store.keep_log(tmp / deck.LOG, out)
+            raise EngineError(f"{exc} (LAMMPS log kept in {kept}; {out} is untouched)"
+                              if kept else str(exc)) from exc
         fitted = fits.fit_peaks(peaks, scene)
         th = theory.weak_exponents(scene.p)
         status = "failed" if check["status"] == "failed" else "ok"
