@@ -66,8 +66,9 @@ def test_quiet_chain_reports_null_exponents(tmp_path):
 @pytest.mark.lammps
 def test_crosscheck_failure_exits_nonzero_and_is_marked(tmp_path):
     res = granchain("run", "--grains", "200", "--crosscheck-tolerance", "1e-12", "--quiet",
-                    "--out", str(tmp_path / "f"))
+                    "--json", "--out", str(tmp_path / "f"))
     assert res.returncode == 1 and "cross-check failed" in res.stderr
+    assert json.loads(res.stdout)["crosscheck"]["status"] == "failed"
     scene = json.loads((tmp_path / "f" / "scene.json").read_text())
     check = json.loads((tmp_path / "f" / "crosscheck.json").read_text())
     assert scene["status"] == "failed" and check["status"] == "failed"

@@ -62,6 +62,8 @@ def test_dumps_are_read_at_full_precision(tmp_path):
     assert v[0, 1] == float(fields[4]) and d[0, 1] == float(fields[5])
     last = len(steps) - 1
     assert np.abs(v[last]).max() > 0 and v.dtype == np.float64
+    traj = dumps.read_run(tmp_path / "r", s)
+    assert np.array_equal(traj.velocity, v) and traj.snapshot_velocity.shape[1] == s.grains
 
 
 def test_deck_runs_unchanged_with_lmp(tmp_path):

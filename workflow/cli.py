@@ -149,6 +149,8 @@ def main(argv=None) -> int:
         result = pipeline.run_scene(scene, out, progress=progress)
     except CrossCheckError as exc:
         print(f"granchain: cross-check failed: {exc}", file=sys.stderr)
+        if args.json and getattr(exc, "result", None) is not None:
+            print(store.json_text(exc.result.summary), end="")
         return 1
     except EngineError as exc:
         print(f"granchain: {exc}", file=sys.stderr)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import contact
 from .scene import Scene
 
 INPUT = "in.granchain"
@@ -47,10 +48,8 @@ def table_rows(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     rsq = rlo * rlo + (d0 * d0 - rlo * rlo) * np.arange(n) / (n - 1)
     r = np.sqrt(rsq)
     r[-1] = d0
-    delta = np.maximum(d0 - r, 0.0)
-    e = scene.eta / (scene.p + 1.0) * delta ** (scene.p + 1.0)
-    f = scene.eta * delta ** scene.p
-    return r, e, f
+    delta = d0 - r
+    return r, contact.energy(delta, scene.eta, scene.p), contact.force(delta, scene.eta, scene.p)
 
 
 def table_text(scene: Scene) -> str:

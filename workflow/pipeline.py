@@ -53,8 +53,7 @@ def _git_commit() -> str | None:
 
 
 def _versions(lammps_version: str | None) -> dict:
-    import numpy
-    v = {"granchain": __version__, "python": platform.python_version(), "numpy": numpy.__version__}
+    v = {"granchain": __version__, "python": platform.python_version(), "numpy": np.__version__}
     try:
         import MDAnalysis
         v["MDAnalysis"] = MDAnalysis.__version__
@@ -66,17 +65,11 @@ def _versions(lammps_version: str | None) -> dict:
 
 
 def _warm_up():
-    """Import what post-processing needs, and draw once (fonts, renderer), while
-    LAMMPS runs: this core is otherwise idle then."""
+    """Import what post-processing needs and draw once, while LAMMPS runs:
+    this core is otherwise idle then."""
     import MDAnalysis.coordinates.LAMMPS  # noqa: F401
     from . import plots
-    ax = plots._axes(None, figsize=(1, 1))
-    ax.loglog([1, 2], [1, 2], "o", label="x")
-    ax.set_xlabel("h")
-    ax.legend()
-    ax.figure.canvas.draw()
-    import matplotlib.pyplot as plt
-    plt.close(ax.figure)
+    plots.warm_up()
 
 
 def _in_child(fn, *args):
@@ -99,7 +92,7 @@ def _in_child(fn, *args):
         try:
             kind, value = recv.recv()
         except EOFError:
-            raise EngineError(f"the child process running {fn.__name__} died") from None
+            raise RuntimeError(f"the child process running {fn.__name__} died") from None
         finally:
             proc.join()
         if kind == "error":
@@ -253,8 +246,10 @@ def run_scene(scene: Scene, out, progress=lambda msg: None) -> RunResult:
         "files": files,
     }
     if status == "failed":
-        raise CrossCheckError(
+        exc = CrossCheckError(
             f"LAMMPS and the reference differ by {check.get('max_rel_velocity_diff', 'n/a')} "
             f"(relative velocity, grain {check.get('worst_grain')}), beyond the tolerance "
             f"{scene.crosscheck_tolerance:g}; the run in {out} is marked failed")
+        exc.result = RunResult(status, out, summary)
+        raise exc
     return RunResult(status, out, summary)

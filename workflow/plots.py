@@ -51,6 +51,17 @@ def peaks(pk, fitted: dict, scene, ax=None):
     return ax
 
 
+def warm_up():
+    """Draw a tiny figure once: the first draw loads fonts and the renderer."""
+    ax = _axes(None, figsize=(1, 1))
+    ax.loglog([1, 2], [1, 2], "o", label="x")
+    ax.set_xlabel("h")
+    ax.legend()
+    ax.figure.canvas.draw()
+    import matplotlib.pyplot as plt
+    plt.close(ax.figure)
+
+
 def save(ax, path):
     """Write the Axes' figure to ``path`` and close it."""
     import matplotlib.pyplot as plt

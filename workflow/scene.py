@@ -43,7 +43,9 @@ COMPACT_TYPES = 6            # compact deck: atom types cycled down the chain
 RSQ_RELATIVE_SPACING = 1.0 / 400.0
 COMPACT_SKIN = 0.1           # compact deck: neighbour skin / max_overlap
 MAX_OVERLAP_FRACTION = 0.5   # overlaps beyond half a diameter: the model is invalid
-PEAK_LAG_GRAINS = 4.0        # leading peak trails the sound front by ~4 h**(1/3) grains
+# the weak leading peak trails the linear sound front by ~0.5 h**(1/3) grains
+# (measured, p = 3/2, 3000 grains); planned with four times that
+PEAK_LAG_GRAINS = 2.0
 FIT_FROM_FRACTION = 1.0 / 24.0   # fits start at this fraction of the measured depth
 PROBES_ABOVE = 6             # probes between grain 1 and the fit range
 SEGMENTS = 8                 # run segments, each with its own dump files
@@ -293,13 +295,14 @@ class Scene:
 
         The slow bound: half the impulse for the soliton, and for the linear
         wave the leading lobe trailing the sound front by PEAK_LAG_GRAINS
-        * h**(1/3) grains (its width grows as h**(1/3), Eq. 25).
+        * h**(1/3) grains (its width grows as h**(1/3), Eq. 25) at the local
+        sound speed.
         """
         t = self.travel_time(h, v_grain=0.5 * self.v_impulse)
         if self.gravity > 0.0:
             c = theory.sound_speed_coefficient(self.p, self.eta, self.mass, self.gravity)
             c *= h ** ((self.p - 1.0) / (2.0 * self.p))
-            t += PEAK_LAG_GRAINS * (h + 1.0) ** (1.0 / 3.0) / max(c, 1e-300) * 2.0
+            t += PEAK_LAG_GRAINS * (h + 1.0) ** (1.0 / 3.0) / c
         return t
 
     def echo_time(self, h) -> float:

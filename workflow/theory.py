@@ -35,16 +35,6 @@ def sound_speed_coefficient(p, eta, mass, gravity) -> float:
     return math.sqrt(p / mass) * eta ** (1.0 / (2.0 * p)) * (mass * gravity) ** s
 
 
-def linear_travel_time(h, p, eta, mass, gravity) -> float:
-    """Time for a long linear wave to go from the top to depth ``h`` grains."""
-    if gravity == 0.0 and p != 1.0:
-        return math.inf
-    s = (p - 1.0) / (2.0 * p)
-    if p == 1.0:
-        return h / math.sqrt(eta / mass)
-    return h ** (1.0 - s) / ((1.0 - s) * sound_speed_coefficient(p, eta, mass, gravity))
-
-
 def solitary_speed(v_grain, p, eta, mass) -> float:
     """Long-wave estimate of the solitary-wave speed of an unloaded chain.
 
