@@ -181,9 +181,12 @@ def input_text(scene: Scene) -> str:
         # cutoff + skin or are excluded by type, and a gap wider than skin/2 rebuilds.
         f"neighbor        {fmt(scene.deck_skin)} bin",
         "neigh_modify    every 1 delay 0 check yes",
+        *([f"# types cycle 1..{scene.deck_types} down the chain and {scene.deck_types + 1} is the floor;",
+           "# only grains next to each other in the chain may touch"]
+          if exclusions(scene) else []),
         *[f"neigh_modify    exclude type {i} {j}" for i, j in exclusions(scene)],
         "",
-        f"group           chain id 1:{n}",
+        f"group           chain id 1:{n}",   # atom {n + 1}, the floor, is never integrated
         "group           top id 1",
         f"group           probes id {probes}",
         "fix             move chain nve",
