@@ -274,21 +274,27 @@ class Scene:
         return int(min(max(n, 1000), 2_000_000))
 
     # -- where and how long to look --------------------------------------
+    @cached_property
+    def sound_speed(self) -> np.ndarray:
+        """Long-wave speed at each contact, grains per unit time: sqrt(k_n / m)."""
+        return np.sqrt(contact.stiffness(self.static_overlaps, self.eta, self.p) / self.mass)
+
+    def _arrival_times(self, speed_factor: float, v_grain: float) -> np.ndarray:
+        """Time for the leading signal to reach depth 0..N: each grain is crossed at
+        the larger of the local sound speed and the solitary-wave speed."""
+        key = (speed_factor, v_grain)
+        cache = self.__dict__.setdefault("_arrivals", {})
+        if key not in cache:
+            solitary = theory.solitary_speed(v_grain, self.p, self.eta, self.mass)
+            speed = speed_factor * np.maximum(self.sound_speed, solitary)
+            cache[key] = np.concatenate([[0.0], np.cumsum(1.0 / speed)])
+        return cache[key]
+
     def travel_time(self, h, speed_factor: float = 1.0, v_grain: float | None = None) -> float:
-        """Time for the leading signal to reach depth h, moving at the larger of the
-        linear sound speed and the solitary-wave speed of grain velocity v_grain."""
+        """Time for the leading signal to reach depth h (see _arrival_times)."""
         v = self.v_impulse if v_grain is None else v_grain
-        V = speed_factor * theory.solitary_speed(v, self.p, self.eta, self.mass)
-        if self.gravity == 0.0 or self.p == 1.0:
-            c0 = math.sqrt(self.eta / self.mass) if self.p == 1.0 else 0.0
-            return h / (speed_factor * max(c0, V))
-        A = speed_factor * theory.sound_speed_coefficient(self.p, self.eta, self.mass, self.gravity)
-        s = (self.p - 1.0) / (2.0 * self.p)
-        h_star = (V / A) ** (1.0 / s) if V > 0 else 0.0   # where sound overtakes the soliton
-        if h <= h_star:
-            return h / V
-        t_star = h_star / V if V > 0 else 0.0
-        return t_star + (h ** (1 - s) - h_star ** (1 - s)) / ((1 - s) * A)
+        times = self._arrival_times(speed_factor, v)
+        return float(np.interp(h, np.arange(len(times)), times))
 
     def peak_time(self, h) -> float:
         """Planning estimate of when the leading peak has passed depth h.
@@ -300,8 +306,7 @@ class Scene:
         """
         t = self.travel_time(h, v_grain=0.5 * self.v_impulse)
         if self.gravity > 0.0:
-            c = theory.sound_speed_coefficient(self.p, self.eta, self.mass, self.gravity)
-            c *= h ** ((self.p - 1.0) / (2.0 * self.p))
+            c = float(np.interp(h, np.arange(1, self.grains + 1), self.sound_speed))
             t += PEAK_LAG_GRAINS * (h + 1.0) ** (1.0 / 3.0) / c
         return t
 

@@ -24,24 +24,13 @@ def weak_exponents(p: float) -> dict:
     }
 
 
-def sound_speed_coefficient(p, eta, mass, gravity) -> float:
-    """``A`` in the linear sound speed ``c(h) = A * h**s``, ``s = (p - 1)/(2p)``.
-
-    The contact below grain ``h`` carries the weight of ``h`` grains, so its
-    stiffness is ``k = p * eta * (m g h / eta)**(1 - 1/p)`` and long waves cross
-    one grain in ``sqrt(m / k)``.
-    """
-    s = (p - 1.0) / (2.0 * p)
-    return math.sqrt(p / mass) * eta ** (1.0 / (2.0 * p)) * (mass * gravity) ** s
-
-
 def solitary_speed(v_grain, p, eta, mass) -> float:
     """Long-wave estimate of the solitary-wave speed of an unloaded chain.
 
     Nesterenko's continuum limit for ``F = eta * delta**p`` gives
     ``V = (2/(p+1))**(1/(p+1)) * (eta/m)**(1/(p+1)) * v**((p-1)/(p+1))`` grains
-    per unit time for grain velocity ``v``; it is the strongly nonlinear
-    counterpart of :func:`sound_speed_coefficient` and a planning estimate only.
+    per unit time for grain velocity ``v``: the strongly nonlinear counterpart
+    of the linear sound speed, and a planning estimate only.
     """
     if v_grain <= 0.0:
         return 0.0
