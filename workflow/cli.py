@@ -66,8 +66,18 @@ def build_parser() -> argparse.ArgumentParser:
     deck_cmd = sub.add_parser("deck", help="write a scene's standalone LAMMPS deck only",
                               description="Write the deck (input, data, table, snapshot "
                                           "schedule) that 'run' would run, for lmp -in.")
+    sweep = sub.add_parser("sweep", help="run a grid of scenes, in parallel, resumable",
+                           description="Run every combination of the given values. Any numeric "
+                                       "option takes a,b,c or lo:hi:n (n log-spaced values). "
+                                       "Finished scenes are kept; rerunning computes only what "
+                                       "is missing.")
     for p in (run, deck_cmd):
         _scene_options(p)
+    _scene_options(sweep, axes=True)
+    sweep.add_argument("--out", required=True, help="sweep folder")
+    sweep.add_argument("--jobs", type=_number, default=None,
+                       help="scenes run at once (default: one per core)")
+    sweep.add_argument("--quiet", action="store_true", help="no progress on stderr")
     run.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
     run.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     run.add_argument("--quiet", action="store_true", help="no progress on stderr")
@@ -75,9 +85,10 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _scene_options(run):
+def _scene_options(run, axes: bool = False):
     for field, text in OPTIONS.items():
-        run.add_argument(_option(field), dest=field, type=_number, default=None, help=text)
+        run.add_argument(_option(field), dest=field, type=str if axes else _number, default=None,
+                         help=text + (" ; a,b,c or lo:hi:n" if axes else ""))
     run.add_argument("--engine", choices=ENGINES, default=None,
                      help="lammps (cross-checked against the reference) or reference alone")
     run.add_argument("--table-style", dest="table_style", choices=TABLE_STYLES, default=None,
@@ -87,13 +98,36 @@ def _scene_options(run):
                           "more rounding) instead of the compact, equivalent geometry")
 
 
-def scene_from_args(args) -> Scene:
+INTEGER_FIELDS = {f.name for f in dataclasses.fields(Scene) if f.type in ("int", "int | None")}
+
+
+def scene_from_args(args, axes: dict | None = None) -> Scene:
     fields = {f.name for f in dataclasses.fields(Scene)}
     given = {k: v for k, v in vars(args).items() if k in fields and v is not None}
     if args.literal_deck:
         given["compact_deck"] = False
+    given.update({k: v[0] for k, v in (axes or {}).items()})
     try:
         return Scene(**given)
+    except InputError as exc:
+        raise InputError(_option(exc.option), exc.value, exc.allowed) from None
+
+
+def sweep_from_args(args) -> list[Scene]:
+    """The sweep's scenes; every value of every axis is checked before any runs."""
+    from . import sweep
+    axes = {}
+    for field in OPTIONS:
+        text = getattr(args, field)
+        if text is not None:
+            try:
+                axes[field] = sweep.parse_axis(_option(field), text, field in INTEGER_FIELDS)
+            except InputError as exc:
+                raise InputError(_option(field), exc.value, exc.allowed) from None
+    base = scene_from_args(argparse.Namespace(**{**vars(args), **{f: None for f in axes}}), axes)
+    varying = {k: v for k, v in axes.items() if len(v) > 1}
+    try:
+        return sweep.expand(base, varying)
     except InputError as exc:
         raise InputError(_option(exc.option), exc.value, exc.allowed) from None
 
@@ -119,6 +153,19 @@ def _report(summary: dict) -> str:
     return "\n".join(lines)
 
 
+def _run_sweep(scenes, out, args) -> int:
+    from . import sweep
+    try:
+        result = sweep.run(scenes, out, jobs=args.jobs, quiet=args.quiet)
+    except KeyboardInterrupt:
+        print(f"granchain: interrupted; finished scenes are kept in {out}", file=sys.stderr)
+        return 130
+    for entry in result.failed:
+        print(f"granchain: scene {entry['key']} failed: {entry['error']}", file=sys.stderr)
+    print(out / sweep.INDEX_CSV)
+    return 1 if result.failed else 0
+
+
 def _write_deck(scene: Scene, out) -> int:
     from . import deck, store
     with store.staging(out) as tmp:
@@ -136,12 +183,19 @@ def main(argv=None) -> int:
         parser.print_help()
         return 2
     try:
-        scene = scene_from_args(args)
+        if args.command == "sweep":
+            scenes = sweep_from_args(args)
+            if args.jobs is not None and (not isinstance(args.jobs, int) or args.jobs < 1):
+                raise InputError("--jobs", args.jobs, "expected a whole number >= 1")
+        else:
+            scene = scene_from_args(args)
         from . import pipeline, store
         out = store.check_writable(args.out)
     except InputError as exc:
         print(f"granchain: {exc}", file=sys.stderr)
         return 2
+    if args.command == "sweep":
+        return _run_sweep(scenes, out, args)
     if args.command == "deck":
         return _write_deck(scene, out)
     progress = (lambda msg: None) if args.quiet else (lambda msg: print(f"granchain: {msg}", file=sys.stderr))

@@ -25,7 +25,8 @@ from .errors import CrossCheckError, EngineError
 from .scene import Scene
 
 FILES = {
-    "scene": "scene.json", "probes": "probes.npz", "peaks": "peaks.csv", "fit": "fit.json",
+    "scene": "scene.json", "probes": "probes.npz", "snapshots": "snapshots.npz",
+    "peaks": "peaks.csv", "fit": "fit.json",
     "crosscheck": "crosscheck.json", "log": deck.LOG, "snapshots_png": "snapshots.png",
     "peaks_png": "peaks.png", "deck": deck.INPUT,
 }
@@ -193,8 +194,9 @@ def _analyse(scene: Scene, tmp: Path, ref, reader, progress):
     return traj, peaks, check
 
 
-def run_scene(scene: Scene, out, progress=lambda msg: None) -> RunResult:
-    """Run ``scene`` into the folder ``out`` (replaced only by a complete run)."""
+def run_scene(scene: Scene, out, progress=lambda msg: None, keep_dumps: bool = True) -> RunResult:
+    """Run ``scene`` into the folder ``out`` (replaced only by a complete run).
+    ``keep_dumps=False`` deletes LAMMPS's raw dumps once they are read."""
     t_start = time.perf_counter()
     out = store.check_writable(out)
     if scene.run_time > scene.echo_time(scene.measured_depth):
@@ -215,6 +217,7 @@ def run_scene(scene: Scene, out, progress=lambda msg: None) -> RunResult:
         status = "failed" if check["status"] == "failed" else "ok"
 
         store.save_npz(tmp / FILES["probes"], traj.probes_npz())
+        store.save_npz(tmp / FILES["snapshots"], traj.snapshots_npz())
         store.write_csv(tmp / FILES["peaks"], peaks.rows(), observables.COLUMNS)
         store.write_json(tmp / FILES["fit"], {
             "status": status, "fit_range_requested": list(fits.default_range(scene)),
@@ -233,6 +236,9 @@ def run_scene(scene: Scene, out, progress=lambda msg: None) -> RunResult:
             "reference": {"steps": ref.steps, "force_evaluations": ref.force_evaluations},
         })
         files = {k: str(out / v) for k, v in FILES.items() if (tmp / v).exists()}
+        if not keep_dumps:
+            for dump in tmp.glob("*.dump"):
+                dump.unlink()
         store.publish(tmp, out)
     summary = {
         "status": status,

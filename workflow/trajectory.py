@@ -35,3 +35,8 @@ class Trajectory:
         """The arrays of ``probes.npz``."""
         return {"time": self.time, "grain": self.grain, "velocity": self.velocity,
                 "displacement": self.displacement}
+
+    def snapshots_npz(self) -> dict:
+        """The arrays of ``snapshots.npz``: ``time`` (S,), ``velocity`` (S, N) of
+        grains 1..N."""
+        return {"time": self.snapshot_time, "velocity": self.snapshot_velocity}
