@@ -56,3 +56,14 @@ def test_quiet_chain_measures_nothing():
     t = np.arange(100) * 0.1
     pk = observables.measure_probes(t, np.array([1, 2]), np.zeros((100, 2)), np.zeros((100, 2)), 0.0)
     assert np.all(np.isnan(pk.v_peak)) and np.all(np.isnan(pk.speed))
+
+
+def test_second_leading_peak_follows_the_first_trough():
+    t = np.linspace(0, 20, 4001)
+    y = np.exp(-0.1 * t) * np.sin(t)           # crests at t = atan(10) + 2 pi k
+    i, off, h = observables.leading_peak(y)
+    k, off2, h2 = observables.next_peak(y, i)
+    crest = np.arctan(10.0) + 2 * np.pi
+    assert t[k] + off2 * (t[1] - t[0]) == pytest.approx(crest, abs=1e-4)
+    assert h2 == pytest.approx(np.exp(-0.1 * crest) * np.sin(crest), rel=1e-6)
+    assert observables.next_peak(y[:1200], i)[0] == -1    # record ends before the next crest

@@ -71,6 +71,23 @@ def build_parser() -> argparse.ArgumentParser:
                                        "option takes a,b,c or lo:hi:n (n log-spaced values). "
                                        "Finished scenes are kept; rerunning computes only what "
                                        "is missing.")
+    repro = sub.add_parser("reproduce", help="the paper's figures and tables (the main job)",
+                           description="Run every scene of the paper's Figs. 1-4 (reusing stored "
+                                       "ones) and write figures, tables and a README comparing "
+                                       "with the paper and the theory.")
+    repro.add_argument("--quick", action="store_true",
+                       help="the same pipeline on 1000-grain chains (a few minutes)")
+    repro.add_argument("--out", default=None,
+                       help="output folder (default results/paper, or results/paper-quick)")
+    repro.add_argument("--decks", default="lammps_inputs",
+                       help="where the canonical scenes' decks go (default lammps_inputs; "
+                            "not written with --quick)")
+    repro.add_argument("--grains", type=_number, default=None,
+                       help="chain length of every scene (default 3000, or 1000 with --quick); "
+                            "decks are written only for the default")
+    repro.add_argument("--jobs", type=_number, default=None,
+                       help="scenes run at once (default: one per core)")
+    repro.add_argument("--quiet", action="store_true", help="no progress on stderr")
     for p in (run, deck_cmd):
         _scene_options(p)
     _scene_options(sweep, axes=True)
@@ -166,6 +183,22 @@ def _run_sweep(scenes, out, args) -> int:
     return 1 if result.failed else 0
 
 
+def _reproduce(out, args) -> int:
+    from . import paper
+    try:
+        res = paper.reproduce(out, quick=args.quick, jobs=args.jobs,
+                              decks=None if args.quick else args.decks, quiet=args.quiet,
+                              grains=args.grains)
+    except KeyboardInterrupt:
+        print(f"granchain: interrupted; finished scenes are kept in {out}", file=sys.stderr)
+        return 130
+    for entry in res["failures"]:
+        print(f"granchain: scene {entry['key']} failed: {entry['error']}", file=sys.stderr)
+    print(f"{out / 'README.md'}  ({res['scenes']} scenes: {res['computed']} computed, "
+          f"{res['cached']} reused, {res['failed']} failed; {res['wall_s'] / 60:.1f} min)")
+    return 1 if res["failures"] else 0
+
+
 def _write_deck(scene: Scene, out) -> int:
     from . import deck, store
     with store.staging(out) as tmp:
@@ -183,10 +216,18 @@ def main(argv=None) -> int:
         parser.print_help()
         return 2
     try:
-        if args.command == "sweep":
-            scenes = sweep_from_args(args)
+        if args.command in ("sweep", "reproduce"):
             if args.jobs is not None and (not isinstance(args.jobs, int) or args.jobs < 1):
                 raise InputError("--jobs", args.jobs, "expected a whole number >= 1")
+        if args.command == "reproduce":
+            args.out = args.out or ("results/paper-quick" if args.quick else "results/paper")
+            if args.grains is not None:
+                try:
+                    Scene(grains=args.grains)   # refused here if it is no chain length
+                except InputError as exc:
+                    raise InputError("--grains", exc.value, exc.allowed) from None
+        elif args.command == "sweep":
+            scenes = sweep_from_args(args)
         else:
             scene = scene_from_args(args)
         from . import pipeline, store
@@ -196,6 +237,8 @@ def main(argv=None) -> int:
         return 2
     if args.command == "sweep":
         return _run_sweep(scenes, out, args)
+    if args.command == "reproduce":
+        return _reproduce(out, args)
     if args.command == "deck":
         return _write_deck(scene, out)
     progress = (lambda msg: None) if args.quiet else (lambda msg: print(f"granchain: {msg}", file=sys.stderr))

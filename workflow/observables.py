@@ -7,6 +7,8 @@ probe's time series, sampled every ``scene.sample_every`` steps:
   v(t) that reaches ``LEAD_FRACTION`` of the record's maximum; its height and
   time are refined on the quartic through the five samples around it.
 - ``a_peak``: the leading displacement peak, defined the same way on psi(t).
+- ``v_peak2``, ``a_peak2``: the second-leading peaks, the next local maximum
+  after the first local minimum that follows the leading peak (Fig. 2b, 2d).
 - ``t_arrival``: when v(t) last crosses half of ``v_peak`` upward before the
   peak (cubic interpolation between samples), the front of the leading pulse.
 - ``rise_time``: ``t_peak - t_arrival``, the time to climb from half height to
@@ -33,7 +35,7 @@ from .trajectory import Trajectory
 LEAD_FRACTION = 0.5
 REACH_FRACTION = 1e-3
 COLUMNS = ("grain", "depth", "v_peak", "t_peak", "a_peak", "t_arrival", "rise_time",
-           "speed", "width")
+           "speed", "width", "v_peak2", "a_peak2")
 
 
 def _vertex(y: np.ndarray, i: int) -> tuple[float, float]:
@@ -82,6 +84,22 @@ def leading_peak(y: np.ndarray, fraction: float = LEAD_FRACTION) -> tuple[int, f
     return -1, 0.0, np.nan
 
 
+def next_peak(y: np.ndarray, i: int) -> tuple[int, float, float]:
+    """The local maximum after the first local minimum following sample i
+    (index, sub-sample offset, height); index -1 if the record ends first."""
+    n = len(y)
+    k = i + 1
+    while k < n - 1 and not (y[k] <= y[k - 1] and y[k] < y[k + 1]):
+        k += 1                      # down to the trough
+    k += 1
+    while k < n - 2 and not (y[k] >= y[k - 1] and y[k] > y[k + 1]):
+        k += 1                      # up to the next crest
+    if k >= n - 2:
+        return -1, 0.0, np.nan
+    off, height = _vertex(y, k)
+    return k, off, height
+
+
 def _crossing_before(t, y, i_peak, level):
     """Time of the last upward crossing of ``level`` before sample i_peak, on the
     cubic through the four samples around the crossing interval."""
@@ -112,6 +130,8 @@ class Peaks:
     grain: np.ndarray
     v_peak: np.ndarray
     t_peak: np.ndarray
+    v_peak2: np.ndarray
+    a_peak2: np.ndarray
     a_peak: np.ndarray
     t_arrival: np.ndarray
     rise_time: np.ndarray
@@ -127,7 +147,8 @@ class Peaks:
     def rows(self):
         cols = {"grain": self.grain, "depth": self.depth, "v_peak": self.v_peak,
                 "t_peak": self.t_peak, "a_peak": self.a_peak, "t_arrival": self.t_arrival,
-                "rise_time": self.rise_time, "speed": self.speed, "width": self.width}
+                "rise_time": self.rise_time, "speed": self.speed, "width": self.width,
+                "v_peak2": self.v_peak2, "a_peak2": self.a_peak2}
         for k in range(len(self.grain)):
             yield {c: cols[c][k] for c in COLUMNS}
 
@@ -165,7 +186,8 @@ def measure_probes(time, grain, velocity, displacement, v_impulse: float) -> Pea
     t = np.asarray(time, float)
     dt_s = t[1] - t[0] if len(t) > 1 else 1.0
     n = len(grain)
-    out = {k: np.full(n, np.nan) for k in ("v_peak", "t_peak", "a_peak", "t_arrival", "rise_time")}
+    out = {k: np.full(n, np.nan) for k in ("v_peak", "t_peak", "a_peak", "t_arrival", "rise_time",
+                                           "v_peak2", "a_peak2")}
     floor = REACH_FRACTION * v_impulse
     for j in range(n):
         v = velocity[:, j]
@@ -178,9 +200,12 @@ def measure_probes(time, grain, velocity, displacement, v_impulse: float) -> Pea
         out["t_peak"][j] = t[i] + off * dt_s
         out["t_arrival"][j] = _crossing_before(t, v, i, 0.5 * height) if i > 0 else t[0]
         out["rise_time"][j] = out["t_peak"][j] - out["t_arrival"][j]
-        ia, _, a_height = leading_peak(displacement[:, j])
+        out["v_peak2"][j] = next_peak(v, i)[2]
+        a = displacement[:, j]
+        ia, _, a_height = leading_peak(a)
         if ia >= 0:
             out["a_peak"][j] = a_height
+            out["a_peak2"][j] = next_peak(a, ia)[2]
     depth = np.asarray(grain, float)
     speed = np.full(n, np.nan)
     ok = np.isfinite(out["t_peak"]) & (depth > 1)

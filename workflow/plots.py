@@ -1,4 +1,8 @@
-"""Figures of one run. Each function takes ``ax=None`` and returns the Axes."""
+"""Figures: those of one run, and the paper's (Figs. 1-4) with what goes beyond it.
+
+Each function draws on ``ax`` (a new figure when None) and returns the Axes;
+``save`` writes and closes a figure. Units are the program units of the scene.
+"""
 
 from __future__ import annotations
 
@@ -30,6 +34,20 @@ def snapshots(times, velocity, scene, ax=None, count: int = 5):
     return ax
 
 
+def power_law(h, values, fit, label, ax=None, marker="o"):
+    """Points ``values(h)`` on log-log axes and, if given, the fitted power law
+    ``fit`` (fits.fit's dict) over its range."""
+    ax = _axes(ax)
+    h, values = np.asarray(h, float), np.asarray(values, float)
+    ok = np.isfinite(values) & (values > 0)
+    line, = ax.loglog(h[ok], values[ok], marker, ms=3.5, mfc="none", label=label)
+    if fit:
+        x = np.geomspace(*fit["fit_range"], 50)
+        ax.loglog(x, fit["prefactor"] * x ** fit["exponent"], "-", color=line.get_color(), lw=1,
+                  label=f"fit: h^({fit['exponent']:.4f} ± {fit['stderr']:.4f})")
+    return ax
+
+
 def peaks(pk, fitted: dict, scene, ax=None):
     """Fig. 2 style: leading peaks of velocity and displacement against depth,
     log-log, with the fitted power laws over their fit ranges."""
@@ -37,13 +55,7 @@ def peaks(pk, fitted: dict, scene, ax=None):
     h = pk.depth
     for values, key, label, marker in ((pk.v_peak, "velocity", "leading velocity peak", "o"),
                                        (pk.a_peak, "displacement", "leading displacement peak", "s")):
-        ok = np.isfinite(values) & (values > 0)
-        line, = ax.loglog(h[ok], values[ok], marker, ms=3.5, mfc="none", label=label)
-        f = fitted.get(key)
-        if f:
-            x = np.geomspace(*f["fit_range"], 50)
-            ax.loglog(x, f["prefactor"] * x ** f["exponent"], "-", color=line.get_color(), lw=1,
-                      label=f"fit: h^({f['exponent']:.4f} ± {f['stderr']:.4f})")
+        power_law(h, values, fitted.get(key), label, ax=ax, marker=marker)
     ax.set_xlabel("depth h (grains)")
     ax.set_ylabel("peak (program units)")
     ax.set_title(f"p = {scene.p:g}, v_i = {scene.v_impulse:g}")
@@ -66,5 +78,43 @@ def save(ax, path):
     """Write the Axes' figure to ``path`` and close it."""
     import matplotlib.pyplot as plt
     fig = ax.figure
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+# -- the paper's figures ------------------------------------------------------
+
+def grid(rows: int, cols: int, size=(5.0, 3.6)):
+    """A new figure of rows x cols Axes (a flat list)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(rows, cols, figsize=(size[0] * cols, size[1] * rows),
+                             layout="constrained", squeeze=False)
+    return list(axes.ravel())
+
+
+def exponent_vs(x, values, errors, label, ax=None, logx=False, marker="o"):
+    """Exponents with error bars (statistical and systematic added) against x."""
+    ax = _axes(ax)
+    x, values, errors = (np.asarray(a, float) for a in (x, values, errors))
+    ok = np.isfinite(values)
+    ax.errorbar(x[ok], values[ok], yerr=errors[ok], fmt=marker + "-", ms=4, mfc="none",
+                capsize=2, lw=0.8, label=label)
+    if logx:
+        ax.set_xscale("log")
+    return ax
+
+
+def theory_line(x, values, label, ax, **style):
+    style = {"color": "k", "lw": 0.8, "ls": "--", **style}
+    ax.plot(x, values, label=label, **style)
+    return ax
+
+
+def save_figure(axes, path):
+    """Write the figure the Axes belong to and close it."""
+    import matplotlib.pyplot as plt
+    fig = axes[0].figure if isinstance(axes, list) else axes.figure
     fig.savefig(path, dpi=110)
     plt.close(fig)

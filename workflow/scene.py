@@ -35,6 +35,11 @@ STEP_FRACTION = 0.045
 # Table: overlap spacing at most this fraction of the smallest overlap that
 # carries the signal, so the cubic spline's error (5/384) (h/delta)**4 is ~1e-8.
 TABLE_SPACING_FRACTION = 1.0 / 40.0
+# contacts that open and close under a strong impulse: relative impulse error of
+# one passage through the table's first interval (5e-11 keeps LAMMPS within 1e-6
+# of the reference at v_i = 1e3 for p = 1.2 and 1.5)
+OPENING_ERROR = 5e-11
+MAX_TABLE_POINTS = 2_000_000
 TABLE_MARGIN = 1.05          # headroom on the (rigorous) largest-overlap bound
 COMPACT_DIAMETER = 1.5       # compact deck: contact distance / max_overlap
 COMPACT_TYPES = 6            # compact deck: atom types cycled down the chain
@@ -251,27 +256,45 @@ class Scene:
         return self.timestep if self.timestep is not None else self.auto_timestep
 
     # -- table -----------------------------------------------------------
+    @property
+    def strongly_nonlinear(self) -> bool:
+        """The impulse's overlap bound exceeds even the floor's static overlap:
+        contacts open and close all down the chain."""
+        return self.dynamic_overlap > float(self.static_overlaps[-1])
+
     @cached_property
     def table_spacing_target(self) -> float:
-        """Overlap spacing: a fraction of the smallest overlap that carries the signal."""
-        scale = max(float(self.static_overlaps[0]), 0.01 * self.dynamic_overlap)
-        return TABLE_SPACING_FRACTION * scale
+        """Overlap spacing the table needs.
+
+        Otherwise a fraction of the top contact's static overlap, the smallest
+        one that carries the signal. In the strongly nonlinear regime grains
+        pass through overlaps near 0, where F = eta delta**p is not smooth and
+        the spline misses it over one knot interval h: an impulse error
+        ~ (h / delta_dyn)**(p + 1) relative, kept to OPENING_ERROR.
+        """
+        if self.strongly_nonlinear:
+            return self.dynamic_overlap * OPENING_ERROR ** (1.0 / (self.p + 1.0))
+        top = float(self.static_overlaps[0])
+        return TABLE_SPACING_FRACTION * top if top > 0 else math.inf
 
     @cached_property
     def table_length(self) -> int:
         """Knots, evenly spaced in r**2 from ``(D0' - max_overlap)**2`` to ``D0'**2``.
 
-        The spacing meets two bounds: in overlap, ``table_spacing_target`` near
-        contact (where d(r**2) = 2 r dr is widest in r terms), and relative to
-        the smallest r**2, ``RSQ_RELATIVE_SPACING``.
+        An r**2 step dg is dr = dg / 2r in r: coarsest at the deepest overlap,
+        finest at contact. The step meets ``table_spacing_target`` where it
+        matters (at the deepest overlap for the static chain, measured to leave
+        LAMMPS at its rounding floor; at contact where contacts open), and
+        ``RSQ_RELATIVE_SPACING`` relative to the smallest r**2.
         """
         if self.table_points is not None:
             return self.table_points
         d0 = self.deck_diameter
-        g_lo, g_hi = (d0 - self.max_overlap) ** 2, d0 * d0
-        dg = min(g_lo * RSQ_RELATIVE_SPACING, 2.0 * (d0 - self.max_overlap) * self.table_spacing_target)
-        n = math.ceil((g_hi - g_lo) / dg) + 1
-        return int(min(max(n, 1000), 2_000_000))
+        r_lo = d0 - self.max_overlap
+        where = d0 if self.strongly_nonlinear else r_lo
+        dg = min(r_lo * r_lo * RSQ_RELATIVE_SPACING, 2.0 * where * self.table_spacing_target)
+        n = math.ceil((d0 * d0 - r_lo * r_lo) / dg) + 1
+        return int(min(max(n, 1000), MAX_TABLE_POINTS))
 
     # -- where and how long to look --------------------------------------
     @cached_property

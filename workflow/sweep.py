@@ -1,7 +1,9 @@
 """Sweeps: a grid of scenes through the same pipeline, in parallel, resumable.
 
-Each scene is stored under ``OUT/scenes/<key>``, the key a hash of its inputs
-(and of ``CACHE_VERSION``, raised whenever a run's outputs change meaning).
+Each scene is stored under ``OUT/scenes/<key>``, the key a hash of its inputs,
+of what the scene derives from them (table, step, probes, run length: a change
+in how a scene plans its run makes a new key) and of ``CACHE_VERSION``, raised
+whenever the analysis of a run changes meaning.
 A scene folder is published only when complete (see ``store``), so an
 interrupted sweep keeps every finished scene and a rerun of the same command
 computes only what is missing; a scene that failed is retried. ``OUT/sweep.json``
@@ -33,7 +35,7 @@ from . import store
 from .errors import CrossCheckError, EngineError, InputError
 from .scene import Scene
 
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 INDEX_JSON = "sweep.json"
 INDEX_CSV = "sweep.csv"
 QUANTITIES = ("velocity", "displacement", "speed", "width", "rise_time")
@@ -78,8 +80,9 @@ def expand(base: Scene, axes: dict[str, list]) -> list[Scene]:
 
 
 def key(scene: Scene) -> str:
-    """A short, stable name for a scene: the hash of its inputs."""
-    text = json.dumps({"cache": CACHE_VERSION, **scene.inputs()}, sort_keys=True)
+    """A short, stable name for a scene: the hash of its inputs and derived plan."""
+    text = store.json_text({"cache": CACHE_VERSION, "inputs": scene.inputs(),
+                            "derived": scene.derived()})
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
