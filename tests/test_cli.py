@@ -65,10 +65,22 @@ def test_quiet_chain_reports_null_exponents(tmp_path):
 
 @pytest.mark.lammps
 def test_crosscheck_failure_exits_nonzero_and_is_marked(tmp_path):
-    res = granchain("run", "--grains", "200", "--crosscheck-tolerance", "1e-12", "--quiet",
-                    "--json", "--out", str(tmp_path / "f"))
+    # a 100-knot linear table is far off the power law: LAMMPS must not pass for the reference
+    res = granchain("run", "--grains", "200", "--table-style", "linear", "--table-points", "100",
+                    "--quiet", "--json", "--out", str(tmp_path / "f"))
     assert res.returncode == 1 and "cross-check failed" in res.stderr
     assert json.loads(res.stdout)["crosscheck"]["status"] == "failed"
-    scene = json.loads((tmp_path / "f" / "scene.json").read_text())
-    check = json.loads((tmp_path / "f" / "crosscheck.json").read_text())
+    scene = json.loads((tmp_path / "f.failed" / "scene.json").read_text())
+    check = json.loads((tmp_path / "f.failed" / "crosscheck.json").read_text())
     assert scene["status"] == "failed" and check["status"] == "failed"
+    assert not (tmp_path / "f").exists()           # nothing that looks like a result
+
+
+def test_out_that_granchain_did_not_write_is_never_replaced(tmp_path):
+    precious = tmp_path / "thesis"
+    precious.mkdir()
+    (precious / "chapter1.tex").write_text("years of work")
+    for cmd in (["deck", "--grains", "10"], ["run", "--grains", "10", "--engine", "reference"]):
+        res = granchain(*cmd, "--out", str(precious))
+        assert res.returncode == 2 and "--out" in res.stderr and len(res.stderr.splitlines()) == 1
+    assert (precious / "chapter1.tex").read_text() == "years of work"

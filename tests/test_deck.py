@@ -77,3 +77,14 @@ def test_types_cycle_and_exclusions_cover_non_neighbours():
     for n in range(1, s.grains - 1):        # second neighbours never do
         pair = tuple(sorted((types[n - 1], types[n + 1])))
         assert pair in excluded
+
+
+@pytest.mark.parametrize("name, v_impulse", [("weak", 1e-3), ("intermediate", 1.0), ("strong", 1e3)])
+def test_committed_decks_are_what_the_code_writes(name, v_impulse):
+    """lammps_inputs/ holds the canonical decks; they must not drift from the code."""
+    from pathlib import Path
+    folder = Path(__file__).resolve().parents[1] / "lammps_inputs" / name
+    files = deck.build(Scene(v_impulse=v_impulse))
+    assert sorted(files) == sorted(f.name for f in folder.iterdir() if not f.name.startswith("."))
+    for fname, text in files.items():
+        assert (folder / fname).read_text() == text, fname

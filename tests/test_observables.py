@@ -67,3 +67,18 @@ def test_second_leading_peak_follows_the_first_trough():
     assert t[k] + off2 * (t[1] - t[0]) == pytest.approx(crest, abs=1e-4)
     assert h2 == pytest.approx(np.exp(-0.1 * crest) * np.sin(crest), rel=1e-6)
     assert observables.next_peak(y[:1200], i)[0] == -1    # record ends before the next crest
+
+
+def test_crosscheck_allows_the_noise_floor_but_not_more():
+    from workflow import crosscheck
+    from workflow.trajectory import Trajectory
+    t = np.arange(50) * 0.1
+    v = 1e-6 * np.exp(-((t[:, None] - 2.0) ** 2))               # a weak signal at one probe
+    empty = np.zeros((0, 3))
+
+    def traj(vel):
+        return Trajectory(t, np.array([5]), vel, np.zeros_like(vel), np.zeros(0), empty)
+    ok = crosscheck.compare(traj(v + 5e-11), traj(v), 1e-6, 2e-5)     # under 2e-11 + 1e-10
+    bad = crosscheck.compare(traj(v + 5e-10), traj(v), 1e-6, 2e-5)
+    assert ok["status"] == "passed" and bad["status"] == "failed"
+    assert ok["max_rel_velocity_diff"] == pytest.approx(5e-5)

@@ -67,6 +67,9 @@ def test_replace_rechecks():
     ("v_impulse", math.inf, "finite"), ("mass", "heavy", "number"),
     ("engine", "gromacs", "lammps, reference"), ("timestep", 1.0, "stability limit"),
     ("v_impulse", 1e6, "validity"), ("depth", 10**6, "at most"),
+    ("p", 0.5, "1 <= p"), ("p", 1e300, "1 <= p"), ("grains", 10**12, "at most"),
+    ("probes", 2, "at least"), ("mass", 1e-320, "magnitude"), ("timestep", 1e-300, "steps"),
+    ("duration", 1e12, "steps"),
 ])
 def test_bad_fields_are_named(field, value, words):
     with pytest.raises(InputError) as err:

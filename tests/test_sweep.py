@@ -28,6 +28,11 @@ def test_bad_axis_is_refused(text):
         sweep.parse_axis("--p", text)
 
 
+def test_whole_number_axes_are_not_rounded_silently():
+    with pytest.raises(InputError, match="whole numbers"):
+        sweep.parse_axis("--grains", "80.6,120", integer=True)
+
+
 def test_keys_depend_on_inputs_only():
     a, b = Scene(p=1.2), Scene(p=1.2)
     assert sweep.key(a) == sweep.key(b) != sweep.key(Scene(p=1.5))
@@ -41,7 +46,8 @@ def granchain(*args):
 
 @pytest.mark.lammps
 def test_failed_scene_is_reported_and_others_finish(tmp_path):
-    res = subprocess.run(granchain("sweep", "--grains", "80", "--crosscheck-tolerance", "1e-14,1e-3",
+    # a 100-knot table is far off the power law: that scene's cross-check fails
+    res = subprocess.run(granchain("sweep", "--grains", "80", "--table-points", "100,20000",
                                    "--out", str(tmp_path / "s"), "--quiet"),
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 1 and "failed" in res.stderr

@@ -231,7 +231,7 @@ def main(argv=None) -> int:
         else:
             scene = scene_from_args(args)
         from . import pipeline, store
-        out = store.check_writable(args.out)
+        out = store.check_writable(args.out, replace=args.command in ("run", "deck"))
     except InputError as exc:
         print(f"granchain: {exc}", file=sys.stderr)
         return 2

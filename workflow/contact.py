@@ -27,28 +27,15 @@ def stiffness(delta, eta: float, p: float):
     return p * eta * np.power(np.maximum(delta, 0.0), p - 1.0)
 
 
-def max_dynamic_overlap(energy_budget: float, eta: float, p: float,
-                        static_overlap: float) -> float:
-    """Upper bound on the extra compression one contact can take.
+def max_dynamic_overlap(energy_budget: float, eta: float, p: float) -> float:
+    """Upper bound on the extra compression one contact can take (p >= 1).
 
     The excess energy over the static state, ``m v_i**2 / 2``, is conserved and
     every contact's share of it is its Bregman divergence
     ``B(d) = V(d0 + d) - V(d0) - F(d0) d >= 0``. For ``p >= 1`` the force is
     superadditive, ``F(d0 + x) - F(d0) >= F(x)``, so ``B(d) >= eta d**(p+1)/(p+1)``
     and ``d <= ((p + 1) E / eta)**(1/(p + 1))`` whatever the static overlap.
-    For ``p < 1`` the force is concave and ``B(d) >= F'(d0 + d) d**2 / 2`` with
-    ``d0 <= static_overlap``; that bound is solved by bisection.
     """
     if energy_budget <= 0.0:
         return 0.0
-    if p >= 1.0:
-        return ((p + 1.0) * energy_budget / eta) ** (1.0 / (p + 1.0))
-    lo, hi = 0.0, 1.0
-    def bound(d):
-        return 0.5 * d * d * p * eta * (static_overlap + d) ** (p - 1.0)
-    while bound(hi) < energy_budget:
-        hi *= 2.0
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if bound(mid) < energy_budget else (lo, mid)
-    return hi
+    return ((p + 1.0) * energy_budget / eta) ** (1.0 / (p + 1.0))

@@ -2,8 +2,11 @@
 
 The figure of merit at a probe is ``max_t |v_L - v_R| / max_t |v_R|``. Only
 probes the signal reached (their record reaches ``REACH_FRACTION * v_impulse``)
-count toward the verdict; a quiet chain (v_i = 0) is judged by the absolute
-difference instead, against ``QUIET_TOLERANCE``.
+count toward the verdict, which allows ``tolerance * max|v_R| + NOISE_FLOOR``:
+LAMMPS's own velocity noise, measured at 3e-11 on a quiet 1000-grain chain,
+sets a floor that a relative figure alone would hide for impulses below ~1e-5.
+A quiet chain (v_i = 0) is judged by the absolute difference against
+``QUIET_TOLERANCE``.
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from .observables import REACH_FRACTION
 from .trajectory import Trajectory
 
 QUIET_TOLERANCE = 5e-7   # absolute velocity, as for a chain that must stay at rest
+NOISE_FLOOR = 1e-10      # absolute velocity: three times LAMMPS's measured rounding noise
 
 
 def compare(lammps: Trajectory, ref: Trajectory, v_impulse: float, tolerance: float) -> dict:
@@ -33,8 +37,9 @@ def compare(lammps: Trajectory, ref: Trajectory, v_impulse: float, tolerance: fl
             and lammps.snapshot_velocity.size else None)
     if reached.any():
         worst = float(np.max(rel[reached]))
-        ok = worst <= tolerance
+        ok = bool(np.all(dv[reached] <= tolerance * vmax[reached] + NOISE_FLOOR))
         verdict = {"max_rel_velocity_diff": worst, "tolerance": tolerance,
+                   "noise_floor": NOISE_FLOOR,
                    "worst_grain": int(lammps.grain[reached][np.argmax(rel[reached])])}
     else:
         worst_abs = float(dv.max())

@@ -56,11 +56,9 @@ def table_text(scene: Scene) -> str:
     r, e, f = table_rows(scene)
     d0, p, eta = scene.deck_diameter, scene.p, scene.eta
     rlo = d0 - scene.max_overlap
-    header = f"N {len(r)} RSQ {fmt(rlo)} {fmt(d0)}"
-    if p >= 1.0:   # dF/dr at both ends; for p < 1 it is infinite at contact
-        fplo = -p * eta * scene.max_overlap ** (p - 1.0)
-        fphi = -eta if p == 1.0 else 0.0
-        header += f" FPRIME {fmt(fplo)} {fmt(fphi)}"
+    fplo = -p * eta * scene.max_overlap ** (p - 1.0)   # dF/dr at both ends (p >= 1)
+    fphi = -eta if p == 1.0 else 0.0
+    header = f"N {len(r)} RSQ {fmt(rlo)} {fmt(d0)} FPRIME {fmt(fplo)} {fmt(fphi)}"
     lines = [
         f"# granchain contact table: F = eta*(D0-r)^p, E = eta*(D0-r)^(p+1)/(p+1)",
         f"# eta = {fmt(eta)}, p = {fmt(p)}, D0 = {fmt(d0)}",
@@ -113,7 +111,6 @@ def data_text(scene: Scene) -> str:
         "Atoms # atomic",
         "",
     ]
-    n = scene.grains
     lines += [f"{i + 1} {grain_type(scene, i + 1)} 0 0 {fmt(zi)}" for i, zi in enumerate(z)]
     return "\n".join(lines) + "\n"
 

@@ -170,6 +170,16 @@ def scaling_fits(rows: list[dict]) -> dict:
 
 # -- figures --------------------------------------------------------------------
 
+def _val(f: dict | None) -> float:
+    v = (f or {}).get("exponent")
+    return math.nan if v is None else v
+
+
+def _err(f: dict | None) -> float:
+    """Statistical plus fit-range error; a missing one (JSON null) counts as 0."""
+    return sum((f or {}).get(k) or 0.0 for k in ("stderr", "systematic"))
+
+
 def fig1(plan, stored, path):
     axes = plots.grid(1, len(plan.fig1_impulses), size=(5.2, 3.8))
     for ax, s in zip(axes, plan.fig1()):
@@ -212,8 +222,8 @@ def fig3(plan, stored, path):
             sts = [_get(stored, s) for s in sweep.expand(plan.base(), {"p": [p], "v_impulse": list(plan.impulses)})]
             v = [st.scene.v_impulse for st in sts if st]
             vals = [(st.exponents.get(q) or {}) for st in sts if st]
-            ax_line = plots.exponent_vs(v, [f.get("exponent", np.nan) for f in vals],
-                                        [f.get("stderr", 0) + f.get("systematic", 0) for f in vals],
+            ax_line = plots.exponent_vs(v, [_val(f) for f in vals],
+                                        [_err(f) for f in vals],
                                         f"p = {p:g}", ax=ax, logx=True)
             color = ax_line.lines[-1].get_color() if ax_line.lines else "k"
             ax.axhline(theory.weak_exponents(p)[q], color=color, ls=":", lw=0.8)
@@ -232,8 +242,8 @@ def fig4(plan, stored, path):
     p = [st.scene.p for st in sts]
     for q, marker, eq in (("displacement", "o", "18"), ("velocity", "s", "22")):
         f = [(st.exponents.get(q) or {}) for st in sts]
-        plots.exponent_vs(p, [x.get("exponent", np.nan) for x in f],
-                          [x.get("stderr", 0) + x.get("systematic", 0) for x in f],
+        plots.exponent_vs(p, [_val(x) for x in f],
+                          [_err(x) for x in f],
                           f"{q} (simulation)", ax=ax, marker=marker)
         grid_p = np.linspace(1.05, 3.05, 200)
         plots.theory_line(grid_p, [theory.weak_exponents(x)[q] for x in grid_p],
@@ -288,10 +298,11 @@ def fig_crossover(plan, rows, scaling, path):
 # -- the README -----------------------------------------------------------------
 
 def _fmt(f: dict | None, digits=4) -> str:
-    if not f or f.get("exponent") is None or not np.isfinite(f.get("exponent", np.nan)):
+    if not np.isfinite(_val(f)):
         return "n/a"
-    return (f"{f['exponent']:+.{digits}f} ± {f['stderr']:.{digits}f} "
-            f"(sys {f['systematic']:.{digits}f})")
+    stat, sys = (f.get(k) for k in ("stderr", "systematic"))
+    return (f"{f['exponent']:+.{digits}f} ± {'n/a' if stat is None else f'{stat:.{digits}f}'} "
+            f"(sys {'n/a' if sys is None else f'{sys:.{digits}f}'})")
 
 
 def readme(plan: Plan, stored, rows, scaling, fitted2, facts: dict) -> str:
@@ -380,8 +391,7 @@ def discussion(plan: Plan, stored, scaling) -> list[str]:
             f = weak.exponents.get(q)
             if f:
                 out.append(f"- {q}: {f['exponent']:+.4f} against theory {th[q]:+.4f} "
-                           f"(difference {f['exponent'] - th[q]:+.4f}, fit errors "
-                           f"{f['stderr']:.4f} + {f['systematic']:.4f}).")
+                           f"(difference {f['exponent'] - th[q]:+.4f}, fit errors {_err(f):.4f}).")
     v15 = sorted((st.scene.v_impulse, (st.exponents.get("velocity") or {}).get("exponent", np.nan))
                  for st in stored.values() if st.scene.p == 1.5 and st.scene in plan.fig3())
     if v15:
@@ -399,6 +409,15 @@ def discussion(plan: Plan, stored, scaling) -> list[str]:
                       "size (~0.005-0.013) is within its symbols' spread, and it is the same in "
                       "LAMMPS and in the in-house integrator."
                       if dips else "; monotone within 0.002 between neighbouring impulses."))
+    large = [(st.scene.p, _val(st.exponents.get("velocity")), theory.weak_exponents(st.scene.p)["velocity"])
+             for st in (_get(stored, s) for s in plan.fig4()) if st and st.scene.p > 2.0]
+    if large:
+        worst = max(large, key=lambda x: abs(x[1] - x[2]))
+        out.append(f"- Fig. 4, p > 2: the velocity exponent leaves theory (at p = {worst[0]:g}: "
+                   f"{worst[1]:+.4f} against {worst[2]:+.4f}), far beyond its fit errors, while "
+                   "the displacement stays near it. The paper saw the same: the weak-impulse "
+                   "theory linearises a contact that grows more nonlinear with p, and the grain "
+                   "velocity carries more derivatives than the displacement.")
     for p, f in scaling.items():
         if f["points"] >= 2:
             out.append(f"- Crossover, p = {p:g}: h_c ~ v_i^{f['exponent']:.2f} ± {f['stderr']:.2f} "
@@ -461,9 +480,10 @@ def reproduce(out, quick: bool = False, jobs: int | None = None, decks: Path | N
     _atomic_figure(lambda path: fig_crossover(plan, cross, scaling, path), out / "crossover.png")
 
     computed = sum(1 for e in result.entries if e["source"] == "computed")
+    cached = sum(1 for e in result.entries if e["source"] == "cached")
     scene_s = sum(json.loads((st.folder / "summary.json").read_text()).get("seconds") or 0.0
                   for st in stored.values())
-    facts = {"scene_s": scene_s, "scenes": len(scenes), "computed": computed, "cached": len(scenes) - computed - len(result.failed),
+    facts = {"scene_s": scene_s, "scenes": len(scenes), "computed": computed, "cached": cached,
              "failed": len(result.failed), "wall_s": time.perf_counter() - t0,
              "discussion": discussion(plan, stored, scaling)}
     _atomic_write(out / "README.md", readme(plan, stored, rows, scaling, fitted2, facts))

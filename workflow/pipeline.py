@@ -196,9 +196,11 @@ def _analyse(scene: Scene, tmp: Path, ref, reader, progress):
 
 def run_scene(scene: Scene, out, progress=lambda msg: None, keep_dumps: bool = True) -> RunResult:
     """Run ``scene`` into the folder ``out`` (replaced only by a complete run).
-    ``keep_dumps=False`` deletes LAMMPS's raw dumps once they are read."""
+    A run that fails its cross-check goes to ``<out>.failed`` instead, marked
+    failed, and ``out`` keeps the previous result. ``keep_dumps=False`` deletes
+    LAMMPS's raw dumps once they are read."""
     t_start = time.perf_counter()
-    out = store.check_writable(out)
+    out = store.check_writable(out, replace=True)
     if scene.run_time > scene.echo_time(scene.measured_depth):
         progress(f"warning: the floor's echo reaches grain {scene.measured_depth} at "
                  f"t = {scene.echo_time(scene.measured_depth):.3g}, before the run's end")
@@ -235,11 +237,12 @@ def run_scene(scene: Scene, out, progress=lambda msg: None, keep_dumps: bool = T
             "timings": timings,
             "reference": {"steps": ref.steps, "force_evaluations": ref.force_evaluations},
         })
-        files = {k: str(out / v) for k, v in FILES.items() if (tmp / v).exists()}
+        target = out if status == "ok" else out.with_name(out.name + ".failed")
+        files = {k: str(target / v) for k, v in FILES.items() if (tmp / v).exists()}
         if not keep_dumps:
             for dump in tmp.glob("*.dump"):
                 dump.unlink()
-        store.publish(tmp, out)
+        store.publish(tmp, target)
     summary = {
         "status": status,
         "scene": {**scene.inputs(), "derived": scene.derived()},
@@ -252,10 +255,12 @@ def run_scene(scene: Scene, out, progress=lambda msg: None, keep_dumps: bool = T
         "files": files,
     }
     if status == "failed":
-        exc = CrossCheckError(
-            f"LAMMPS and the reference differ by {check.get('max_rel_velocity_diff', 'n/a')} "
+        detail = check.get("reason") or (
+            f"LAMMPS and the reference differ by {check.get('max_rel_velocity_diff')} "
             f"(relative velocity, grain {check.get('worst_grain')}), beyond the tolerance "
-            f"{scene.crosscheck_tolerance:g}; the run in {out} is marked failed")
-        exc.result = RunResult(status, out, summary)
+            f"{scene.crosscheck_tolerance:g}")
+        exc = CrossCheckError(f"{detail}; the run is in {target}, marked failed, and {out} "
+                              "keeps the previous result")
+        exc.result = RunResult(status, target, summary)
         raise exc
     return RunResult(status, out, summary)

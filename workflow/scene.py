@@ -22,6 +22,7 @@ import numpy as np
 
 from . import contact, theory
 from .errors import InputError
+from .fits import MIN_POINTS as FIT_MIN_POINTS
 
 ENGINES = ("lammps", "reference")
 TABLE_STYLES = ("spline", "linear")
@@ -48,6 +49,10 @@ COMPACT_TYPES = 6            # compact deck: atom types cycled down the chain
 RSQ_RELATIVE_SPACING = 1.0 / 400.0
 COMPACT_SKIN = 0.1           # compact deck: neighbour skin / max_overlap
 MAX_OVERLAP_FRACTION = 0.5   # overlaps beyond half a diameter: the model is invalid
+MAX_P = 10.0                 # contact exponents beyond this overflow the tables
+MAX_GRAINS = 1_000_000
+MAX_STEPS = 1e9
+MAGNITUDES = (1e-100, 1e100)  # eta, mass, diameter, gravity, v_impulse
 # the weak leading peak trails the linear sound front by ~0.5 h**(1/3) grains
 # (measured, p = 3/2, 3000 grains); planned with four times that
 PEAK_LAG_GRAINS = 2.0
@@ -62,11 +67,13 @@ CROSSCHECK_TOLERANCE = 2e-5
 REFLECTION_GUARD = 1.1       # the floor's echo must stay this far (in time) from the last sample
 
 
-def _finite(name, value, *, positive=False, nonnegative=False, integer=False):
+def _finite(name, value, *, positive=False, nonnegative=False, integer=False, span=None):
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise InputError(name, value, "expected a number")
     if not math.isfinite(value):
         raise InputError(name, value, "expected a finite number")
+    if span is not None and value != 0 and not span[0] <= abs(value) <= span[1]:
+        raise InputError(name, value, f"expected a magnitude from {span[0]:g} to {span[1]:g}")
     if integer and int(value) != value:
         raise InputError(name, value, "expected a whole number")
     if positive and not value > 0:
@@ -112,13 +119,20 @@ class Scene:
 
     def __post_init__(self):
         _finite("p", self.p, positive=True)
-        _finite("eta", self.eta, positive=True)
-        _finite("mass", self.mass, positive=True)
-        _finite("diameter", self.diameter, positive=True)
-        _finite("gravity", self.gravity, nonnegative=True)
+        if not 1.0 <= self.p <= MAX_P:
+            raise InputError("p", self.p, f"expected 1 <= p <= {MAX_P:g} (for p < 1 the contact "
+                                          "stiffness is unbounded at contact)")
+        for name in ("eta", "mass", "diameter"):
+            _finite(name, getattr(self, name), positive=True, span=MAGNITUDES)
+        _finite("gravity", self.gravity, nonnegative=True, span=MAGNITUDES)
         _finite("grains", self.grains, positive=True, integer=True)
-        _finite("v_impulse", self.v_impulse, nonnegative=True)
+        if self.grains > MAX_GRAINS:
+            raise InputError("grains", self.grains, f"expected at most {MAX_GRAINS}")
+        _finite("v_impulse", self.v_impulse, nonnegative=True, span=MAGNITUDES)
         _finite("probes", self.probes, positive=True, integer=True)
+        if self.probes < FIT_MIN_POINTS:
+            raise InputError("probes", self.probes,
+                             f"expected at least {FIT_MIN_POINTS} (a fit needs that many points)")
         _finite("snapshots", self.snapshots, nonnegative=True, integer=True)
         _finite("crosscheck_tolerance", self.crosscheck_tolerance, positive=True)
         for name in ("p", "eta", "mass", "diameter", "gravity", "v_impulse", "crosscheck_tolerance"):
@@ -162,6 +176,15 @@ class Scene:
             raise InputError("v_impulse", self.v_impulse,
                              f"overlaps would reach {self.max_overlap:.3g}, beyond the model's "
                              f"validity (less than half the diameter, {MAX_OVERLAP_FRACTION * self.diameter:g})")
+        try:
+            steps = self.steps
+        except (ArithmeticError, ValueError) as exc:   # inputs too extreme to plan a run
+            raise InputError("timestep" if self.timestep else "duration", self.timestep or self.duration,
+                             f"these inputs give no finite run ({exc})") from None
+        if steps > MAX_STEPS:
+            name = "timestep" if self.timestep is not None else "duration"
+            raise InputError(name, getattr(self, name),
+                             f"the run would take {steps:.3g} steps; at most {MAX_STEPS:g}")
 
     def replace(self, **changes) -> "Scene":
         """A copy with some inputs changed (checked again)."""
@@ -230,7 +253,7 @@ class Scene:
     def dynamic_overlap(self) -> float:
         """Bound on the extra compression of any contact (see contact.max_dynamic_overlap)."""
         budget = 0.5 * self.mass * self.v_impulse ** 2
-        return contact.max_dynamic_overlap(budget, self.eta, self.p, float(self.static_overlaps[-1]))
+        return contact.max_dynamic_overlap(budget, self.eta, self.p)
 
     @cached_property
     def max_overlap(self) -> float:

@@ -51,11 +51,40 @@ def write_csv(path: Path, rows, columns) -> None:
     Path(path).write_text(buf.getvalue())
 
 
-def check_writable(out: Path) -> Path:
-    """Resolve ``out`` and make sure its parent can hold it; refuse otherwise."""
+MARKER = ".granchain"     # in every folder that publish() writes
+
+
+def replaceable(folder: Path) -> bool:
+    """A folder granchain may replace: absent, empty, or one it wrote itself
+    (its marker, or a run's scene.json, or a deck's in.granchain)."""
+    if not folder.exists():
+        return True
+    if not folder.is_dir():
+        return False
+    if (folder / MARKER).exists() or not any(folder.iterdir()):
+        return True
+    try:
+        if "inputs" in json.loads((folder / "scene.json").read_text()):
+            return True
+    except (OSError, ValueError):
+        pass
+    try:
+        with open(folder / "in.granchain") as fh:
+            return fh.readline().startswith("# granchain")
+    except OSError:
+        return False
+
+
+def check_writable(out: Path, replace: bool = False) -> Path:
+    """Resolve ``out`` and make sure its parent can hold it; refuse otherwise.
+    With ``replace``, ``out`` will be replaced whole: refuse a folder granchain
+    did not write (it would be deleted)."""
     out = Path(out).expanduser().resolve()
     if out.exists() and not out.is_dir():
         raise InputError("--out", str(out), "expected a folder, and this is a file")
+    if replace and not replaceable(out):
+        raise InputError("--out", str(out), "exists and holds files granchain did not write; "
+                                             "choose a new or empty folder")
     parent = out.parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
@@ -78,12 +107,22 @@ def staging(out: Path):
 
 
 def publish(tmp: Path, out: Path) -> None:
-    """Replace ``out`` with ``tmp`` by two renames; the old folder goes last."""
+    """Replace ``out`` with ``tmp`` by two renames; the old folder goes last,
+    and comes back if the second rename fails."""
+    if not replaceable(out):
+        raise InputError("--out", str(out), "exists and holds files granchain did not write")
+    (tmp / MARKER).write_text("written by granchain; replaced whole by the next run\n")
     old = None
     if out.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
         os.rename(out, old / "run")
-    os.rename(tmp, out)
+    try:
+        os.rename(tmp, out)
+    except OSError:
+        if old is not None:
+            os.rename(old / "run", out)
+            shutil.rmtree(old, ignore_errors=True)
+        raise
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
 

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from . import store
-from .errors import CrossCheckError, EngineError, InputError
+from .errors import CrossCheckError, InputError
 from .scene import Scene
 
 CACHE_VERSION = 2
@@ -68,7 +68,9 @@ def parse_axis(option: str, text: str, integer: bool = False) -> list:
         if not values:
             raise InputError(option, text, "expected at least one value")
     if integer:
-        values = [int(round(v)) for v in values]
+        if ":" not in text and any(v != int(v) for v in values):
+            raise InputError(option, text, "expected whole numbers")
+        values = [int(round(v)) for v in values]   # a log range lands on the nearest ones
     return list(dict.fromkeys(float(v) if not integer else v for v in values))
 
 
@@ -113,7 +115,7 @@ def _run_one(scene: Scene, folder: Path) -> dict:
     except CrossCheckError as exc:
         summary, status, error = getattr(exc, "result", None), "failed", str(exc)
         summary = summary.summary if summary is not None else None
-    except (EngineError, RuntimeError, OSError, ValueError) as exc:
+    except Exception as exc:   # anything else: this scene fails, the sweep goes on
         summary, status, error = None, "failed", f"{type(exc).__name__}: {exc}"
     doc = {"status": status, "error": error, "seconds": time.perf_counter() - t0,
            "summary": summary}
