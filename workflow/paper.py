@@ -405,9 +405,9 @@ def discussion(plan: Plan, stored, scaling) -> list[str]:
                       "leading peak's local exponent overshoots the weak value and relaxes slowly "
                       "(crossover.png, panels a and c: curves above 1 at h/h_c ~ 10-100), so the "
                       "exponent fitted over depth/24 to the deepest grain is a little more negative "
-                      "than at weak impulse. The paper's Fig. 3 shows a monotone step; a dip of this "
-                      "size (~0.005-0.013) is within its symbols' spread, and it is the same in "
-                      "LAMMPS and in the in-house integrator."
+                      "than at weak impulse. The paper describes a flat region and a transition "
+                      "without values at this precision (the dip is 0.005-0.013); it is the same in "
+                      "LAMMPS and in the in-house integrator, and at half the time step."
                       if dips else "; monotone within 0.002 between neighbouring impulses."))
     large = [(st.scene.p, _val(st.exponents.get("velocity")), theory.weak_exponents(st.scene.p)["velocity"])
              for st in (_get(stored, s) for s in plan.fig4()) if st and st.scene.p > 2.0]
