@@ -170,33 +170,36 @@ def _report(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def _run_sweep(scenes, out, args) -> int:
-    from . import sweep
+def _sweep_like(job, out, summary) -> int:
+    """Run a sweep-backed job; report failed scenes; exit 1 if any, 130 if interrupted."""
     try:
-        result = sweep.run(scenes, out, jobs=args.jobs, quiet=args.quiet)
+        failures, line = summary(job())
     except KeyboardInterrupt:
         print(f"granchain: interrupted; finished scenes are kept in {out}", file=sys.stderr)
         return 130
-    for entry in result.failed:
+    for entry in failures:
         print(f"granchain: scene {entry['key']} failed: {entry['error']}", file=sys.stderr)
-    print(out / sweep.INDEX_CSV)
-    return 1 if result.failed else 0
+    print(line)
+    return 1 if failures else 0
+
+
+def _run_sweep(scenes, out, args) -> int:
+    from . import sweep
+    return _sweep_like(lambda: sweep.run(scenes, out, jobs=args.jobs, quiet=args.quiet), out,
+                       lambda res: (res.failed, out / sweep.INDEX_CSV))
 
 
 def _reproduce(out, args) -> int:
     from . import paper
-    try:
-        res = paper.reproduce(out, quick=args.quick, jobs=args.jobs,
-                              decks=None if args.quick else args.decks, quiet=args.quiet,
-                              grains=args.grains)
-    except KeyboardInterrupt:
-        print(f"granchain: interrupted; finished scenes are kept in {out}", file=sys.stderr)
-        return 130
-    for entry in res["failures"]:
-        print(f"granchain: scene {entry['key']} failed: {entry['error']}", file=sys.stderr)
-    print(f"{out / 'README.md'}  ({res['scenes']} scenes: {res['computed']} computed, "
-          f"{res['cached']} reused, {res['failed']} failed; {res['wall_s'] / 60:.1f} min)")
-    return 1 if res["failures"] else 0
+
+    def job():
+        return paper.reproduce(out, quick=args.quick, jobs=args.jobs,
+                               decks=None if args.quick else args.decks, quiet=args.quiet,
+                               grains=args.grains)
+
+    return _sweep_like(job, out, lambda res: (
+        res["failures"], f"{out / 'README.md'}  ({res['scenes']} scenes: {res['computed']} computed, "
+        f"{res['cached']} reused, {res['failed']} failed; {res['wall_s'] / 60:.1f} min)"))
 
 
 def _write_deck(scene: Scene, out) -> int:

@@ -30,7 +30,6 @@ import dataclasses
 
 import numpy as np
 
-from .trajectory import Trajectory
 
 LEAD_FRACTION = 0.5
 REACH_FRACTION = 1e-3
@@ -239,9 +238,3 @@ def with_widths(peaks: Peaks, width_depth, width_grains) -> Peaks:
         width = np.exp(np.interp(np.log(peaks.depth), np.log(wd[order]), np.log(ww[order]),
                                  left=np.nan, right=np.nan))
     return dataclasses.replace(peaks, width=width, width_depth=wd, width_grains=ww)
-
-
-def measure(traj: Trajectory, v_impulse: float) -> Peaks:
-    """Every observable of a run (see the module's definitions)."""
-    peaks = measure_probes(traj.time, traj.grain, traj.velocity, traj.displacement, v_impulse)
-    return with_widths(peaks, *snapshot_widths(traj.snapshot_velocity, v_impulse))

@@ -123,9 +123,8 @@ def exponent_rows(stored: dict[str, Stored]) -> list[dict]:
         row = {"p": st.scene.p, "v_impulse": st.scene.v_impulse, "grains": st.scene.grains}
         for q in QUANTITIES:
             f = st.exponents.get(q) or {}
-            row[q] = f.get("exponent", math.nan)
-            row[f"{q}_stderr"] = f.get("stderr", math.nan)
-            row[f"{q}_systematic"] = f.get("systematic", math.nan)
+            for suffix, name in (("", "exponent"), ("_stderr", "stderr"), ("_systematic", "systematic")):
+                row[q + suffix] = math.nan if f.get(name) is None else f[name]
             row[f"{q}_theory_weak"] = th[q]
         rows.append(row)
     return rows
@@ -392,8 +391,9 @@ def discussion(plan: Plan, stored, scaling) -> list[str]:
             if f:
                 out.append(f"- {q}: {f['exponent']:+.4f} against theory {th[q]:+.4f} "
                            f"(difference {f['exponent'] - th[q]:+.4f}, fit errors {_err(f):.4f}).")
-    v15 = sorted((st.scene.v_impulse, (st.exponents.get("velocity") or {}).get("exponent", np.nan))
-                 for st in stored.values() if st.scene.p == 1.5 and st.scene in plan.fig3())
+    fig3 = {sweep.key(s) for s in plan.fig3()}
+    v15 = sorted((st.scene.v_impulse, _val(st.exponents.get("velocity")))
+                 for k, st in stored.items() if st.scene.p == 1.5 and k in fig3)
     if v15:
         vals = np.array([x[1] for x in v15])
         steps = np.diff(vals)
@@ -427,25 +427,11 @@ def discussion(plan: Plan, stored, scaling) -> list[str]:
     return out
 
 
-def _atomic_write(path: Path, text: str):
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def _atomic_figure(fn, path: Path, *args):
     tmp = path.with_name(f".{path.stem}.tmp.png")
     result = fn(*args, tmp)
     os.replace(tmp, path)
     return result
-
-
-def _write_table(path_csv: Path, rows: list[dict], columns: list[str]):
-    lines = [",".join(columns)]
-    for r in rows:
-        lines.append(",".join("" if (isinstance(r[c], float) and not math.isfinite(r[c])) else
-                              (repr(r[c]) if isinstance(r[c], float) else str(r[c])) for c in columns))
-    _atomic_write(path_csv, "\n".join(lines) + "\n")
 
 
 def reproduce(out, quick: bool = False, jobs: int | None = None, decks: Path | None = None,
@@ -466,12 +452,12 @@ def reproduce(out, quick: bool = False, jobs: int | None = None, decks: Path | N
 
     columns = ["p", "v_impulse", "grains"] + [f"{q}{suffix}" for q in QUANTITIES
                                               for suffix in ("", "_stderr", "_systematic", "_theory_weak")]
-    _write_table(out / "exponents.csv", rows, columns)
-    _atomic_write(out / "exponents.json", store.json_text({"paper": PAPER, "scenes": rows}))
+    store.write_csv(out / "exponents.csv", rows, columns)
+    store.write_atomic(out / "exponents.json", store.json_text({"paper": PAPER, "scenes": rows}))
     cross_table = [{k: r[k] for k in ("p", "v_impulse", "crossover_depth", "predicted_scale")}
                    for r in cross]
-    _write_table(out / "crossover.csv", cross_table, ["p", "v_impulse", "crossover_depth", "predicted_scale"])
-    _atomic_write(out / "crossover.json", store.json_text({"scenes": cross_table, "scaling": scaling}))
+    store.write_csv(out / "crossover.csv", cross_table, ["p", "v_impulse", "crossover_depth", "predicted_scale"])
+    store.write_atomic(out / "crossover.json", store.json_text({"scenes": cross_table, "scaling": scaling}))
 
     _atomic_figure(lambda path: fig1(plan, stored, path), out / "fig1_snapshots.png")
     fitted2 = _atomic_figure(lambda path: fig2(plan, stored, path), out / "fig2_peaks.png")
@@ -486,7 +472,7 @@ def reproduce(out, quick: bool = False, jobs: int | None = None, decks: Path | N
     facts = {"scene_s": scene_s, "scenes": len(scenes), "computed": computed, "cached": cached,
              "failed": len(result.failed), "wall_s": time.perf_counter() - t0,
              "discussion": discussion(plan, stored, scaling)}
-    _atomic_write(out / "README.md", readme(plan, stored, rows, scaling, fitted2, facts))
+    store.write_atomic(out / "README.md", readme(plan, stored, rows, scaling, fitted2, facts))
     if decks is not None and plan == FULL:
         for name, v in CANONICAL_DECKS.items():
             s = plan.base().replace(v_impulse=v)

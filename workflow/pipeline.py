@@ -181,6 +181,7 @@ def _analyse(scene: Scene, tmp: Path, ref, reader, progress):
     peaks = observables.measure_probes(traj.time, traj.grain, traj.velocity, traj.displacement,
                                        scene.v_impulse)
     progress("fits and plots")
+    # Fig. 2 needs velocity and displacement fits only (milliseconds; refitted with widths below)
     plots.save(plots.peaks(peaks, fits.fit_peaks(peaks, scene), scene), tmp / FILES["peaks_png"])
     peaks = observables.with_widths(peaks, *observables.snapshot_widths(traj.snapshot_velocity,
                                                                        scene.v_impulse))

@@ -37,18 +37,34 @@ def json_text(obj) -> str:
     return json.dumps(_clean(obj), indent=2, allow_nan=False) + "\n"
 
 
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to a temporary name beside ``path``, then rename it over."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
 def write_json(path: Path, obj) -> None:
-    Path(path).write_text(json_text(obj))
+    write_atomic(path, json_text(obj))
+
+
+def _cell(v) -> str:
+    if isinstance(v, (float, np.floating)):
+        return repr(float(v)) if math.isfinite(v) else ""    # empty = not measured
+    if isinstance(v, (int, np.integer)) and not isinstance(v, bool):
+        return str(int(v))
+    return str(v)
 
 
 def write_csv(path: Path, rows, columns) -> None:
+    """Rows (dicts) as CSV: floats round-trip, NaN is an empty cell."""
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
-    w.writeheader()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
     for row in rows:
-        w.writerow({k: ("" if isinstance(v, float) and not math.isfinite(v) else
-                        (int(v) if k == "grain" else repr(float(v)))) for k, v in row.items()})
-    Path(path).write_text(buf.getvalue())
+        w.writerow([_cell(row[c]) for c in columns])
+    write_atomic(path, buf.getvalue())
 
 
 MARKER = ".granchain"     # in every folder that publish() writes

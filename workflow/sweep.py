@@ -193,24 +193,20 @@ def _entry(scene: Scene, k: str, doc: dict | None, state: str) -> dict:
 
 def _write_index(out: Path, scenes, keys, entries):
     rows = [entries.get(k) or _entry(s, k, None, "pending") for s, k in zip(scenes, keys)]
-    tmp = out / (INDEX_JSON + ".tmp")
-    tmp.write_text(store.json_text({"cache_version": CACHE_VERSION, "scenes": rows}))
-    os.replace(tmp, out / INDEX_JSON)
+    store.write_json(out / INDEX_JSON, {"cache_version": CACHE_VERSION, "scenes": rows})
     varying = [f for f in scenes[0].inputs() if len({json.dumps(s.inputs()[f]) for s in scenes}) > 1]
-    cols = ["key", "status", *varying]
-    for q in QUANTITIES:
-        cols += [q, f"{q}_stderr", f"{q}_systematic"]
-    lines = [",".join(cols)]
+    stats = ("", "_stderr", "_systematic")
+    table = []
     for r in rows:
-        vals = [r["key"], r["status"], *[str(r["inputs"][f]) for f in varying]]
+        row = {"key": r["key"], "status": r["status"], **{f: r["inputs"][f] for f in varying}}
         for q in QUANTITIES:
-            f = (r.get("exponents") or {}).get(q)
-            vals += ["", "", ""] if not f else [repr(f["exponent"]), repr(f["stderr"]),
-                                                repr(f["systematic"])]
-        lines.append(",".join(vals))
-    tmp = out / (INDEX_CSV + ".tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    os.replace(tmp, out / INDEX_CSV)
+            f = (r.get("exponents") or {}).get(q) or {}
+            for suffix, name in zip(stats, ("exponent", "stderr", "systematic")):
+                value = f.get(name)
+                row[q + suffix] = math.nan if value is None else value
+        table.append(row)
+    store.write_csv(out / INDEX_CSV, table,
+                    ["key", "status", *varying, *(q + s for q in QUANTITIES for s in stats)])
 
 
 def run(scenes: list[Scene], out, jobs: int | None = None, quiet: bool = False,
