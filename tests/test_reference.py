@@ -85,3 +85,43 @@ def test_run_samples_match_the_scene():
     assert t.velocity[0, 0] == s.v_impulse and np.all(t.displacement[0] == 0)
     assert len(t.snapshot_time) == len(s.snapshot_steps)
     assert r.force_evaluations == s.steps + 1
+
+
+def _final_error(scheme, k, ref, scene, T):
+    h = T / round(T / (scene.dt / k))
+    r = reference.run(scene.replace(timestep=h, duration=T), scheme=scheme)
+    return np.abs(r.final_velocity - ref.final_velocity).max() / scene.v_impulse
+
+
+@pytest.mark.parametrize("scheme, order", [("verlet", 2), ("yoshida4", 4), ("gear3", 3)])
+def test_schemes_converge_at_their_order(scheme, order):
+    """Final velocities against the fourth-order scheme at 1/64 of the step: the
+    observed order (log2 of the error ratio at halved steps) is the scheme's;
+    Gear's settles from 3.5 towards 3 (its leading error term takes over)."""
+    s = Scene(grains=100, v_impulse=1e-2, duration=3.0)
+    fine = reference.run(s.replace(timestep=s.dt / 64), scheme="yoshida4")
+    T = fine.steps * s.dt / 64
+    e1, e2 = (_final_error(scheme, k, fine, s, T) for k in (1, 2))
+    assert np.log2(e1 / e2) == pytest.approx(order, abs=0.6)
+
+
+def test_window_changes_nothing_but_rounding_and_saves_work():
+    """Grains ahead of the front sit at the deck's rounded equilibrium; frozen
+    there, they differ from the full run by the quiet chain's rounding motion
+    (~1e-12 absolute), far below LAMMPS's own noise floor (1e-10)."""
+    s = Scene(grains=1000)
+    full, win = reference.run(s), reference.run(s, window=True)
+    assert np.abs(full.trajectory.velocity - win.trajectory.velocity).max() < 1e-11
+    assert np.abs(full.trajectory.snapshot_velocity - win.trajectory.snapshot_velocity).max() < 1e-11
+    assert win.atom_steps < 0.7 * full.atom_steps
+
+
+def test_batch_rows_are_the_single_runs_bit_for_bit():
+    base = Scene(grains=150)
+    scenes = [base.replace(v_impulse=v, timestep=base.dt) for v in (1e-3, 3e-3, 1e-2)]
+    for one, row in zip((reference.run(x) for x in scenes), reference.run_batch(scenes)):
+        assert np.array_equal(one.trajectory.velocity, row.trajectory.velocity)
+        assert np.array_equal(one.trajectory.snapshot_velocity, row.trajectory.snapshot_velocity)
+        assert np.array_equal(one.final_psi, row.final_psi)
+    with pytest.raises(ValueError, match="agree on p"):
+        reference.run_batch([base, base.replace(p=2.0)])

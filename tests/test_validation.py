@@ -29,5 +29,16 @@ def test_default_scene_exponents(default_run, quantity):
 
 
 def test_default_scene_crosscheck(default_run):
+    """LAMMPS against the reference at the budget's step: what remains is LAMMPS's
+    rounding of absolute coordinates (1.3e-5 measured; it grows as the step
+    shrinks), within the budget's engine share of 3.5e-5."""
     cc = default_run.summary["crosscheck"]
-    assert cc["status"] == "passed" and cc["max_rel_velocity_diff"] <= 1e-5
+    assert cc["status"] == "passed" and cc["max_rel_velocity_diff"] <= 2e-5
+    assert cc["tolerance"] == pytest.approx(0.35e-4)
+
+
+def test_default_scene_records_its_budget(default_run):
+    budget = default_run.summary["scene"]["derived"]["error_budget"]
+    assert budget["tolerance"] == 1e-4
+    assert budget["predicted"]["total"] <= 1e-4
+    assert budget["choice"]["timestep"] == default_run.summary["scene"]["derived"]["timestep"]

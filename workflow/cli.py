@@ -13,7 +13,7 @@ import json
 import sys
 
 from .errors import CrossCheckError, EngineError, InputError
-from .scene import ENGINES, TABLE_STYLES, Scene
+from .scene import ENGINES, PAIRS, TABLE_SPACINGS, TABLE_STYLES, Scene
 
 DEFAULT_OUT = "granchain-run"
 
@@ -39,7 +39,8 @@ def _number(text: str):
 OPTIONS = {   # scene field -> help
     "p": "contact exponent p in F = eta*delta^p (default 1.5)",
     "v_impulse": "impulse velocity of the top grain, downward (default 1e-3; 0 is the quiet chain)",
-    "grains": "number of grains N, the chain's length (default 3000)",
+    "grains": "number of grains N, the chain's length (default 3000; 'auto' with --depth: "
+              "just long enough to keep the floor's echo out)",
     "gravity": "gravitational acceleration g (default 1; 0 is the horizontal chain)",
     "eta": "contact constant eta (default 5657)",
     "mass": "grain mass m (default 1)",
@@ -50,8 +51,16 @@ OPTIONS = {   # scene field -> help
     "probes": "number of probe grains log-spaced over the fit range (default 24)",
     "snapshots": "number of whole-chain snapshots (default 32)",
     "table_points": "length of the LAMMPS contact table (default: chosen from the overlaps)",
-    "crosscheck_tolerance": "largest allowed max|dv|/max|v| between LAMMPS and the reference (default 2e-5)",
+    "tolerance": "error budget: relative error allowed on peak velocity; the step, table and "
+                 "sampling are chosen to meet it (default 1e-4)",
+    "samples_per_period": "probe samples per period of the top contact (default: from the budget)",
+    "crosscheck_tolerance": "largest allowed max|dv|/max|v| between LAMMPS and the reference "
+                            "(default: the budget's engine share, 0.35 x tolerance)",
 }
+
+
+def _grains(text: str):
+    return "auto" if text == "auto" else _number(text)
 
 
 def _option(field: str) -> str:
@@ -88,6 +97,24 @@ def build_parser() -> argparse.ArgumentParser:
     repro.add_argument("--jobs", type=_number, default=None,
                        help="scenes run at once (default: one per core)")
     repro.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    bench = sub.add_parser("bench", help="work-precision benchmark: run time against error",
+                           description="Solve each benchmark scene to convergence, then time "
+                                       "every configuration (tables, lepton, step, dump interval, "
+                                       "in-house schemes) against its error; also the tailored "
+                                       "deck against a naive one, throughput, batching and MPI. "
+                                       "One line per configuration.")
+    bench.add_argument("--out", default="results/bench", help="output folder (default results/bench)")
+    bench.add_argument("--smoke", action="store_true",
+                       help="a short version on tiny chains (a minute), for CI")
+    bench.add_argument("--repeats", type=_number, default=None,
+                       help="timed runs per configuration after the warm-up, best kept "
+                            "(default 2, 1 with --smoke)")
+    bench.add_argument("--scenes", default=None,
+                       help="comma-separated subset of the benchmark scenes")
+    bench.add_argument("--no-mpi", dest="mpi", action="store_false",
+                       help="skip the serial against mpiexec -n 2 comparison")
+    bench.add_argument("-v", "--verbose", action="store_true",
+                       help="details: convergence of each scene's reference solution")
     for p in (run, deck_cmd):
         _scene_options(p)
     _scene_options(sweep, axes=True)
@@ -104,12 +131,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _scene_options(run, axes: bool = False):
     for field, text in OPTIONS.items():
-        run.add_argument(_option(field), dest=field, type=str if axes else _number, default=None,
+        kind = str if axes else (_grains if field == "grains" else _number)
+        run.add_argument(_option(field), dest=field, type=kind, default=None,
                          help=text + (" ; a,b,c or lo:hi:n" if axes else ""))
     run.add_argument("--engine", choices=ENGINES, default=None,
                      help="lammps (cross-checked against the reference) or reference alone")
     run.add_argument("--table-style", dest="table_style", choices=TABLE_STYLES, default=None,
                      help="LAMMPS table interpolation (default spline)")
+    run.add_argument("--table-spacing", dest="table_spacing", choices=TABLE_SPACINGS, default=None,
+                     help="knots of the written table, even in r**2 or in r (default rsq)")
+    run.add_argument("--pair", choices=PAIRS, default=None,
+                     help="table (default) or lepton, the analytic law without a table (slower)")
     run.add_argument("--literal-deck", action="store_true",
                      help="write the deck with the real diameter (coordinates up to N*D0, "
                           "more rounding) instead of the compact, equivalent geometry")
@@ -121,6 +153,8 @@ INTEGER_FIELDS = {f.name for f in dataclasses.fields(Scene) if f.type in ("int",
 def scene_from_args(args, axes: dict | None = None) -> Scene:
     fields = {f.name for f in dataclasses.fields(Scene)}
     given = {k: v for k, v in vars(args).items() if k in fields and v is not None}
+    if given.get("grains") == "auto":
+        given["grains"] = None
     if args.literal_deck:
         given["compact_deck"] = False
     given.update({k: v[0] for k, v in (axes or {}).items()})
@@ -202,6 +236,26 @@ def _reproduce(out, args) -> int:
         f"{res['cached']} reused, {res['failed']} failed; {res['wall_s'] / 60:.1f} min)"))
 
 
+def _bench(out, args) -> int:
+    from . import bench
+    try:
+        summary = bench.run(out, smoke=args.smoke, repeats=args.repeats, scenes=args.scenes,
+                            with_mpi=args.mpi, verbose=args.verbose,
+                            progress=lambda m: print(m, flush=True))
+    except EngineError as exc:
+        print(f"granchain: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"granchain: interrupted; {out} is untouched", file=sys.stderr)
+        return 130
+    held = all(b["holds"] for b in summary["budget_check"].values())
+    print(f"{out / 'summary.json'}: {len(summary['work_precision'])} points, tailored against "
+          f"naive {summary['tailored_vs_naive_speedup']:.1f}x, reference against LAMMPS "
+          f"{summary['reference_vs_lammps_throughput']:.2f}x, default tolerance "
+          f"{'holds' if held else 'FAILS'} on every scene")
+    return 0 if held else 1
+
+
 def _write_deck(scene: Scene, out) -> int:
     from . import deck, store
     with store.staging(out) as tmp:
@@ -222,7 +276,17 @@ def main(argv=None) -> int:
         if args.command in ("sweep", "reproduce"):
             if args.jobs is not None and (not isinstance(args.jobs, int) or args.jobs < 1):
                 raise InputError("--jobs", args.jobs, "expected a whole number >= 1")
-        if args.command == "reproduce":
+        if args.command == "bench":
+            from . import bench
+            table = bench.SMOKE_SCENES if args.smoke else bench.SCENES
+            if args.repeats is not None and (not isinstance(args.repeats, int) or args.repeats < 1):
+                raise InputError("--repeats", args.repeats, "expected a whole number >= 1")
+            if args.scenes is not None:
+                args.scenes = args.scenes.split(",")
+                unknown = [n for n in args.scenes if n not in table]
+                if unknown:
+                    raise InputError("--scenes", unknown[0], f"expected some of {', '.join(table)}")
+        elif args.command == "reproduce":
             args.out = args.out or ("results/paper-quick" if args.quick else "results/paper")
             if args.grains is not None:
                 try:
@@ -234,10 +298,12 @@ def main(argv=None) -> int:
         else:
             scene = scene_from_args(args)
         from . import pipeline, store
-        out = store.check_writable(args.out, replace=args.command in ("run", "deck"))
+        out = store.check_writable(args.out, replace=args.command in ("run", "deck", "bench"))
     except InputError as exc:
         print(f"granchain: {exc}", file=sys.stderr)
         return 2
+    if args.command == "bench":
+        return _bench(out, args)
     if args.command == "sweep":
         return _run_sweep(scenes, out, args)
     if args.command == "reproduce":

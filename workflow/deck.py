@@ -13,6 +13,8 @@ written with 17 significant digits, which round-trips every double.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from . import contact
@@ -28,6 +30,33 @@ PROBE_DUMP = "probes.{k}.dump"
 SNAPSHOT_DUMP = "snapshots.{k}.dump"
 LOG = "log.lammps"
 TABLE_KEYWORD = "CONTACT"
+FULL_DUMP = "chain.dump"
+
+
+@dataclasses.dataclass(frozen=True)
+class Style:
+    """How much the deck does beyond what the observables need.
+
+    The default is the tailored deck. The other settings exist to measure what
+    each saving is worth (``granchain bench``): ``neighbor_check`` tests every
+    step whether the neighbour list must be rebuilt (where no contact can open,
+    ``Scene.contacts_stay_closed``, it never must, and the tailored deck builds
+    it once per segment); ``thermo_every`` computes
+    and prints the energy that often; ``full_dump_every`` dumps every grain,
+    all positions and velocities, that often; ``generous_table`` replaces the
+    scene's table with one linear table of ``GENEROUS_POINTS`` knots, even in r,
+    over every overlap the geometry can hold.
+    """
+
+    neighbor_check: bool = False
+    thermo_every: int = 0
+    full_dump_every: int = 0
+    generous_table: bool = False
+
+
+TAILORED = Style()
+GENEROUS_POINTS = 1_000_000
+GENEROUS_INNER = 0.1        # generous table: from r = 0.1 D0' to D0'
 
 
 def fmt(x: float) -> str:
@@ -35,30 +64,41 @@ def fmt(x: float) -> str:
     return repr(float(x))
 
 
-def table_rows(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Distances, energies and forces of the contact table, evenly spaced in r**2.
+def table_span(scene: Scene, style: Style = TAILORED) -> tuple[float, int, str]:
+    """Inner distance, knots and spacing (``RSQ`` or ``R``) of the written table."""
+    d0 = scene.deck_diameter
+    if style.generous_table:
+        return GENEROUS_INNER * d0, GENEROUS_POINTS, "R"
+    return d0 - scene.max_overlap, scene.table_length, scene.table_spacing.upper()
+
+
+def table_rows(scene: Scene, style: Style = TAILORED) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distances, energies and forces of the contact table, evenly spaced in r**2
+    (or in r, with ``table_spacing="r"``).
 
     The table spans ``r`` from ``D0 - max_overlap`` to the cutoff ``D0``: the
     force ``eta (D0 - r)**p`` and energy ``eta (D0 - r)**(p+1) / (p+1)`` vanish
     at the cutoff, and beyond it the pair is not computed at all (no tension).
     Spacing in r**2 lets LAMMPS use the file's values as its own knots.
     """
-    d0, n = scene.deck_diameter, scene.table_length
-    rlo = d0 - scene.max_overlap
-    rsq = rlo * rlo + (d0 * d0 - rlo * rlo) * np.arange(n) / (n - 1)
-    r = np.sqrt(rsq)
+    d0 = scene.deck_diameter
+    rlo, n, spacing = table_span(scene, style)
+    if spacing == "RSQ":
+        r = np.sqrt(rlo * rlo + (d0 * d0 - rlo * rlo) * np.arange(n) / (n - 1))
+    else:
+        r = rlo + (d0 - rlo) * np.arange(n) / (n - 1)
     r[-1] = d0
     delta = d0 - r
     return r, contact.energy(delta, scene.eta, scene.p), contact.force(delta, scene.eta, scene.p)
 
 
-def table_text(scene: Scene) -> str:
-    r, e, f = table_rows(scene)
+def table_text(scene: Scene, style: Style = TAILORED) -> str:
+    r, e, f = table_rows(scene, style)
     d0, p, eta = scene.deck_diameter, scene.p, scene.eta
-    rlo = d0 - scene.max_overlap
-    fplo = -p * eta * scene.max_overlap ** (p - 1.0)   # dF/dr at both ends (p >= 1)
+    rlo, _, spacing = table_span(scene, style)
+    fplo = -p * eta * (d0 - rlo) ** (p - 1.0)   # dF/dr at both ends (p >= 1)
     fphi = -eta if p == 1.0 else 0.0
-    header = f"N {len(r)} RSQ {fmt(rlo)} {fmt(d0)} FPRIME {fmt(fplo)} {fmt(fphi)}"
+    header = f"N {len(r)} {spacing} {fmt(rlo)} {fmt(d0)} FPRIME {fmt(fplo)} {fmt(fphi)}"
     lines = [
         f"# granchain contact table: F = eta*(D0-r)^p, E = eta*(D0-r)^(p+1)/(p+1)",
         f"# eta = {fmt(eta)}, p = {fmt(p)}, D0 = {fmt(d0)}",
@@ -153,7 +193,33 @@ def _segment_lines(scene: Scene, k: int, start: int, end: int, snaps: list[int])
     return lines + [""]
 
 
-def input_text(scene: Scene) -> str:
+def _pair_lines(scene: Scene, style: Style) -> list[str]:
+    d0 = scene.deck_diameter
+    if scene.pair == "lepton":   # lepton takes the energy; the force is its derivative
+        law = f"{fmt(scene.eta / (scene.p + 1.0))}*({fmt(d0)}-r)^{fmt(scene.p + 1.0)}"
+        return [f"pair_style      lepton {fmt(d0)}",
+                f'pair_coeff      * * "{law}"']
+    _, n, _ = table_span(scene, style)
+    table_style = "linear" if style.generous_table else scene.table_style
+    return [f"pair_style      table {table_style} {n}",
+            f"pair_coeff      * * {TABLE} {TABLE_KEYWORD} {fmt(d0)}"]
+
+
+def _extra_output(scene: Scene, style: Style) -> list[str]:
+    lines = []
+    if style.thermo_every:
+        lines += ["thermo_style    custom step pe ke etotal",
+                  f"thermo          {style.thermo_every}"]
+    else:
+        lines.append("thermo          0")
+    if style.full_dump_every:
+        lines += [f"dump            everything all custom {style.full_dump_every} {FULL_DUMP} "
+                  "id type x y z vx vy vz",
+                  "dump_modify     everything sort id format float %.17g"]
+    return lines
+
+
+def input_text(scene: Scene, style: Style = TAILORED) -> str:
     n = scene.grains
     probes = " ".join(str(int(g)) for g in scene.probe_grains)
     d0 = scene.deck_diameter
@@ -172,12 +238,14 @@ def input_text(scene: Scene) -> str:
         "processors      1 1 *",
         f"read_data       {DATA}",
         "",
-        f"pair_style      table {scene.table_style} {scene.table_length}",
-        f"pair_coeff      * * {TABLE} {TABLE_KEYWORD} {fmt(d0)}",
-        # Neighbours never change; grains that are not neighbours stay beyond
-        # cutoff + skin or are excluded by type, and a gap wider than skin/2 rebuilds.
+        *_pair_lines(scene, style),
+        # Neighbours never change: grains that are not neighbours stay beyond
+        # cutoff + skin or are excluded by type. When no contact can open, the
+        # list built as each segment starts holds every pair that can touch;
+        # otherwise a gap wider than skin/2 rebuilds it.
         f"neighbor        {fmt(scene.deck_skin)} bin",
-        "neigh_modify    every 1 delay 0 check yes",
+        "neigh_modify    once yes" if scene.contacts_stay_closed and not style.neighbor_check
+        else "neigh_modify    every 1 delay 0 check yes",
         *([f"# types cycle 1..{scene.deck_types} down the chain and {scene.deck_types + 1} is the floor;",
            "# only grains next to each other in the chain may touch"]
           if exclusions(scene) else []),
@@ -192,7 +260,7 @@ def input_text(scene: Scene) -> str:
         f"velocity        top set 0.0 0.0 {fmt(scene.v_impulse)} units box",
         "",
         f"timestep        {fmt(scene.dt)}",
-        "thermo          0",
+        *_extra_output(scene, style),
         "",
     ]
     start = 0
@@ -202,9 +270,11 @@ def input_text(scene: Scene) -> str:
     return "\n".join(lines)
 
 
-def build(scene: Scene) -> dict[str, str]:
+def build(scene: Scene, style: Style = TAILORED) -> dict[str, str]:
     """Every file of the deck, by name."""
-    files = {INPUT: input_text(scene), DATA: data_text(scene), TABLE: table_text(scene)}
+    files = {INPUT: input_text(scene, style), DATA: data_text(scene)}
+    if scene.pair == "table":
+        files[TABLE] = table_text(scene, style)
     for k, (end, snaps) in enumerate(zip(scene.segment_ends, segment_snapshots(scene))):
         if snaps:
             files[SCHEDULE.format(k=k)] = schedule_text(snaps, end)

@@ -187,7 +187,7 @@ def _analyse(scene: Scene, tmp: Path, ref, reader, progress):
                                                                        scene.v_impulse))
     if reader is not None:
         check = crosscheck.compare(traj, ref.trajectory, scene.v_impulse,
-                                   scene.crosscheck_tolerance)
+                                   scene.check_tolerance)
     else:
         check = {"status": "not run", "max_rel_velocity_diff": None,
                  "reason": "engine is the reference integrator"}
@@ -259,7 +259,7 @@ def run_scene(scene: Scene, out, progress=lambda msg: None, keep_dumps: bool = T
         detail = check.get("reason") or (
             f"LAMMPS and the reference differ by {check.get('max_rel_velocity_diff')} "
             f"(relative velocity, grain {check.get('worst_grain')}), beyond the tolerance "
-            f"{scene.crosscheck_tolerance:g}")
+            f"{scene.check_tolerance:g}")
         exc = CrossCheckError(f"{detail}; the run is in {target}, marked failed, and {out} "
                               "keeps the previous result")
         exc.result = RunResult(status, target, summary)

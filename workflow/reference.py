@@ -14,6 +14,17 @@ contact table and LAMMPS' rounding, never the method.
 
 The start is the deck's own: grains sit where the data file puts them (the
 equilibrium rounded to doubles), and grain 1 moves down at ``v_impulse``.
+
+Other schemes, for the work-precision benchmark (``SCHEMES``): ``yoshida4``,
+the fourth-order symplectic triple jump (three Verlet substeps, weights
+``w1, w0, w1``); ``gear3``, the paper's third-order Gear predictor-corrector
+(four Nordsieck values x, v dt, a dt^2/2, b dt^3/6; corrector 1/6, 5/6, 1, 1/3).
+
+Two savings (both exact to rounding): ``window=True`` integrates only the
+grains the signal can have reached, a fast bound on the front plus
+``WINDOW_MARGIN`` grains (the rest sit at equilibrium, where the force is zero
+to the last bit); ``run_batch`` integrates many scenes of one chain as rows of
+one array, so each NumPy call does a sweep's work.
 """
 
 from __future__ import annotations
@@ -23,6 +34,7 @@ import time as _time
 
 import numpy as np
 
+from . import contact
 from .scene import Scene
 from .trajectory import Trajectory
 
@@ -41,7 +53,8 @@ def initial_displacement(scene: Scene) -> np.ndarray:
 
 
 def contact_excess(delta0: np.ndarray, eta: float, p: float):
-    """A pure force function ``excess(dpsi, out)``: ``F(delta0 + dpsi) - F(delta0)``.
+    """A pure force function ``excess(dpsi, out)``: ``F(delta0 + dpsi) - F(delta0)``,
+    over the last axis (``dpsi`` may hold one chain per row).
 
     ``F(delta0)`` is evaluated by the same arithmetic, so the excess is exactly
     zero at equilibrium: the static chain is balanced to the last bit.
@@ -55,21 +68,26 @@ def contact_excess(delta0: np.ndarray, eta: float, p: float):
             np.multiply(d, d, out=out)
     elif p == 1.0:
         def law(d, out):
-            out[:] = d
+            out[...] = d
     else:
         def law(d, out):
             np.power(d, p, out=out)
-    delta = np.empty_like(delta0)
+    delta0 = np.asarray(delta0, float)
     f0 = np.empty_like(delta0)
     law(np.maximum(delta0, 0.0), f0)
     f0 *= eta
+    buffers = {}
 
     def excess(dpsi, out):
-        np.add(delta0, dpsi, out=delta)
+        n = dpsi.shape[-1]
+        delta = buffers.get(dpsi.shape)
+        if delta is None:
+            delta = buffers[dpsi.shape] = np.empty(dpsi.shape)
+        np.add(delta0[:n], dpsi, out=delta)
         np.maximum(delta, 0.0, out=delta)
         law(delta, out)
         out *= eta
-        out -= f0
+        out -= f0[:n]
         return out
     return excess
 
@@ -82,30 +100,44 @@ class ReferenceResult:
     wall_s: float
     final_psi: np.ndarray
     final_velocity: np.ndarray
+    atom_steps: int = 0        # grains integrated, summed over steps
 
 
 def chain_acceleration(delta0: np.ndarray, eta: float, p: float, mass: float, floor: bool = True):
-    """A pure function ``accel(psi, out) -> out``, the right side of Eq. 6 over m.
+    """A pure function ``accel(psi, out, n=None) -> out``, the right side of Eq. 6 over m.
 
     ``delta0`` holds the static overlap of each contact: N of them with a fixed
     floor under the last grain (``psi_{N+1} = 0``), N - 1 for a free chain.
+    ``psi`` is (N,) or (B, N), one chain per row. With ``n`` only grains
+    ``1..n`` are computed, grain n + 1 held where it is (``out[..., n:]`` is
+    left as it was).
     """
     m = len(delta0)
     excess = contact_excess(np.asarray(delta0, float), eta, p)
-    dpsi = np.empty(m)
-    e = np.empty(m)
     inv_m = 1.0 / mass
+    buffers = {}
 
-    def accel(psi, out):
-        np.subtract(psi[:-1], psi[1:], out=dpsi[:len(psi) - 1])
-        if floor:
-            dpsi[-1] = psi[-1]
-        excess(dpsi, e)
-        out[0] = -e[0]
-        np.subtract(e[:-1], e[1:], out=out[1:m])
-        if not floor:
-            out[-1] = e[-1]
-        out *= inv_m
+    def accel(psi, out, n=None):
+        full = psi.shape[-1]
+        n = full if n is None or n >= full else n
+        key = psi.shape[:-1] + (n,)
+        if key not in buffers:
+            buffers[key] = (np.empty(key), np.empty(key))
+        dpsi, e = buffers[key]
+        if n < full:
+            np.subtract(psi[..., :n], psi[..., 1:n + 1], out=dpsi)
+        else:
+            np.subtract(psi[..., :-1], psi[..., 1:], out=dpsi[..., :full - 1])
+            if floor:
+                dpsi[..., -1] = psi[..., -1]
+        contacts = n if (n < full or floor) else full - 1
+        excess(dpsi[..., :contacts], e[..., :contacts])
+        o = out[..., :n]
+        o[..., 0] = -e[..., 0]
+        np.subtract(e[..., :n - 1], e[..., 1:n], out=o[..., 1:n])
+        if n == full and not floor:
+            o[..., -1] = e[..., full - 2]
+        o *= inv_m
         return out
     return accel
 
@@ -115,49 +147,173 @@ def acceleration_function(scene: Scene):
     return chain_acceleration(scene.static_overlaps, scene.eta, scene.p, scene.mass)
 
 
-def step_verlet(psi, v, a, accel, dt):
-    """One velocity-Verlet step in place, as LAMMPS fix nve does it."""
-    v += 0.5 * dt * a
-    psi += dt * v
-    accel(psi, a)
-    v += 0.5 * dt * a
+def step_verlet(psi, v, a, accel, dt, n=None):
+    """One velocity-Verlet step in place, as LAMMPS fix nve does it (on grains
+    ``:n`` only, when given)."""
+    sl = np.s_[..., :n]
+    v[sl] += 0.5 * dt * a[sl]
+    psi[sl] += dt * v[sl]
+    accel(psi, a, n)
+    v[sl] += 0.5 * dt * a[sl]
 
 
-def run(scene: Scene, steps: int | None = None) -> ReferenceResult:
+_W1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
+_W0 = 1.0 - 2.0 * _W1
+
+
+def step_yoshida4(psi, v, a, accel, dt, n=None):
+    """One fourth-order symplectic step: Verlet substeps of w1 dt, w0 dt, w1 dt."""
+    for w in (_W1, _W0, _W1):
+        step_verlet(psi, v, a, accel, w * dt, n)
+
+
+class Gear3:
+    """The paper's third-order Gear predictor-corrector, in Nordsieck form.
+
+    State (x, v dt, a dt^2/2, b dt^3/6) with b = da/dt; one force evaluation
+    per step. ``psi`` and ``v`` are kept in step with the state.
+    """
+
+    CORRECTOR = (1.0 / 6.0, 5.0 / 6.0, 1.0, 1.0 / 3.0)
+
+    def __init__(self, psi, v, a, jerk, dt):
+        self.r1 = v * dt
+        self.r2 = a * (0.5 * dt * dt)
+        self.r3 = jerk * (dt ** 3 / 6.0)
+        self.dt = dt
+
+    def step(self, psi, v, a, accel, dt, n=None):
+        sl = np.s_[..., :n]
+        r1, r2, r3 = self.r1[sl], self.r2[sl], self.r3[sl]
+        psi[sl] += r1 + r2 + r3
+        r1 += 2.0 * r2 + 3.0 * r3
+        r2 += 3.0 * r3
+        accel(psi, a, n)
+        corr = a[sl] * (0.5 * dt * dt) - r2
+        c0, c1, c2, c3 = self.CORRECTOR
+        psi[sl] += c0 * corr
+        r1 += c1 * corr
+        r2 += c2 * corr
+        r3 += c3 * corr
+        v[sl] = r1 / dt
+
+
+SCHEMES = {"verlet": 1, "yoshida4": 3, "gear3": 1}   # force evaluations per step
+WINDOW_MARGIN = 64           # grains integrated ahead of the fast bound on the front
+WINDOW_EVERY = 64            # steps between window updates
+
+
+def initial_jerk(scene: Scene, psi, v) -> np.ndarray:
+    """da/dt at t = 0: each contact's stiffness times its rate of compression."""
+    dpsi = np.append(psi[..., :-1] - psi[..., 1:], psi[..., -1:], axis=-1)
+    k = contact.stiffness(scene.static_overlaps + dpsi, scene.eta, scene.p)
+    rate = k * np.append(v[..., :-1] - v[..., 1:], v[..., -1:], axis=-1)
+    jerk = np.empty_like(psi)
+    jerk[..., 0] = -rate[..., 0]
+    jerk[..., 1:] = rate[..., :-1] - rate[..., 1:]
+    return jerk / scene.mass
+
+
+def window_sizes(scene: Scene, steps: int) -> np.ndarray:
+    """Grains integrated in each block of WINDOW_EVERY steps: the front's fast
+    bound (1.2 times the larger of sound and solitary speed) at the block's
+    end, plus WINDOW_MARGIN, rounded up to a multiple of 64."""
+    t = (np.arange(steps // WINDOW_EVERY + 1) + 1) * WINDOW_EVERY * scene.dt
+    times = scene._arrival_times(1.2, scene.v_impulse)
+    front = np.searchsorted(times, t)
+    n = front + WINDOW_MARGIN
+    return np.minimum(scene.grains, -(-n // 64) * 64)
+
+
+def _check_batch(scenes):
+    first = scenes[0]
+    for s in scenes[1:]:
+        for k in ("p", "eta", "mass", "gravity", "grains", "dt", "compact_deck"):
+            if getattr(s, k) != getattr(first, k):
+                raise ValueError(f"scenes of a batch must agree on {k}")
+
+
+def run(scene: Scene, steps: int | None = None, scheme: str = "verlet",
+        window: bool = False) -> ReferenceResult:
     """Integrate the scene; sample probes every ``scene.sample_every`` steps
     (step 0 included) and the whole chain at ``scene.snapshot_steps``."""
+    return run_batch([scene], None if steps is None else [steps], scheme, window)[0]
+
+
+class _Recorder:
+    """One scene's samples, taken from its row of the batch on its own schedule."""
+
+    def __init__(self, scene: Scene, steps: int, psi0: np.ndarray, v0: np.ndarray):
+        self.scene, self.steps = scene, steps
+        self.probes = scene.probe_grains - 1
+        self.every = scene.sample_every
+        n = steps // self.every + 1
+        self.vel, self.disp = np.empty((n, len(self.probes))), np.empty((n, len(self.probes)))
+        self.snap_steps = [int(x) for x in scene.snapshot_steps if x <= steps]
+        self.snaps = np.empty((len(self.snap_steps), scene.grains))
+        self.psi0 = psi0[self.probes].copy()
+        self.vel[0], self.disp[0] = v0[self.probes], 0.0
+        self.k, self.s = 1, 0
+        self.final = None
+
+    def take(self, step: int, psi, v):
+        if step % self.every == 0:
+            self.vel[self.k] = v[self.probes]
+            self.disp[self.k] = psi[self.probes] - self.psi0
+            self.k += 1
+        if self.s < len(self.snap_steps) and step == self.snap_steps[self.s]:
+            self.snaps[self.s] = v
+            self.s += 1
+        if step == self.steps:
+            self.final = (psi.copy(), v.copy())
+
+    def trajectory(self) -> Trajectory:
+        dt = self.scene.dt
+        return Trajectory(time=np.arange(len(self.vel)) * self.every * dt,
+                          grain=self.scene.probe_grains.copy(), velocity=self.vel,
+                          displacement=self.disp,
+                          snapshot_time=np.array(self.snap_steps, dtype=float) * dt,
+                          snapshot_velocity=self.snaps)
+
+
+def run_batch(scenes, steps=None, scheme: str = "verlet",
+              window: bool = False) -> list[ReferenceResult]:
+    """Integrate scenes that share the chain and the step (they may differ in
+    impulse, probes, sampling and length of run) as rows of one array; each
+    result is the one ``run`` gives. ``steps``: one count per scene."""
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme must be one of {', '.join(SCHEMES)}")
     t0 = _time.perf_counter()
-    steps = scene.steps if steps is None else steps
+    scene = scenes[0]
+    _check_batch(scenes)
+    counts = [s.steps for s in scenes] if steps is None else [int(x) for x in steps]
+    total = max(counts)
     dt = scene.dt
     accel = acceleration_function(scene)
-    psi = initial_displacement(scene)
-    v = np.zeros(scene.grains)
-    v[0] = scene.v_impulse
-    a = accel(psi, np.empty(scene.grains))
-    probes = scene.probe_grains - 1
-    every = scene.sample_every
-    n_samples = steps // every + 1
-    vel = np.empty((n_samples, len(probes)))
-    disp = np.empty((n_samples, len(probes)))
-    snap_steps = [int(s) for s in scene.snapshot_steps if s <= steps]
-    snaps = np.empty((len(snap_steps), scene.grains))
-    psi0 = psi.copy()
-    vel[0], disp[0] = v[probes], 0.0
-    k, s = 1, 0
-    for step in range(1, steps + 1):
-        step_verlet(psi, v, a, accel, dt)
-        if step % every == 0:
-            vel[k] = v[probes]
-            disp[k] = psi[probes] - psi0[probes]
-            k += 1
-        if s < len(snap_steps) and step == snap_steps[s]:
-            snaps[s] = v
-            s += 1
-    traj = Trajectory(
-        time=np.arange(n_samples) * every * dt,
-        grain=scene.probe_grains.copy(),
-        velocity=vel, displacement=disp,
-        snapshot_time=np.array(snap_steps, dtype=float) * dt,
-        snapshot_velocity=snaps,
-    )
-    return ReferenceResult(traj, steps, steps + 1, _time.perf_counter() - t0, psi, v)
+    psi = np.array([initial_displacement(s) for s in scenes])
+    v = np.zeros((len(scenes), scene.grains))
+    v[:, 0] = [s.v_impulse for s in scenes]
+    a = accel(psi, np.empty_like(psi))
+    if scheme == "gear3":
+        stepper = Gear3(psi, v, a, initial_jerk(scene, psi, v), dt).step
+    else:
+        stepper = step_verlet if scheme == "verlet" else step_yoshida4
+    fastest = max(scenes, key=lambda s: s.v_impulse)
+    sizes = window_sizes(fastest, total) if window and scene.gravity > 0 else None
+    recorders = [_Recorder(s, c, psi[j], v[j]) for j, (s, c) in enumerate(zip(scenes, counts))]
+    atom_steps = 0
+    n = None
+    for step in range(1, total + 1):
+        if sizes is not None:
+            n = int(sizes[(step - 1) // WINDOW_EVERY])
+            n = None if n >= scene.grains else n
+        stepper(psi, v, a, accel, dt, n)
+        atom_steps += scene.grains if n is None else n
+        for j, rec in enumerate(recorders):
+            if step <= rec.steps:
+                rec.take(step, psi[j], v[j])
+    wall = (_time.perf_counter() - t0) / len(scenes)
+    evaluations = SCHEMES[scheme]
+    return [ReferenceResult(rec.trajectory(), rec.steps, evaluations * rec.steps + 1, wall,
+                            *(rec.final or (psi[j].copy(), v[j].copy())), atom_steps)
+            for j, rec in enumerate(recorders)]

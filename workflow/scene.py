@@ -20,21 +20,17 @@ from functools import cached_property
 
 import numpy as np
 
-from . import contact, theory
+from . import budget, contact, theory
 from .errors import InputError
 from .fits import MIN_POINTS as FIT_MIN_POINTS
 
 ENGINES = ("lammps", "reference")
 TABLE_STYLES = ("spline", "linear")
-
-# Step: this fraction of velocity Verlet's stability limit 2/omega_max, with
-# omega_max = 2 sqrt(k_max/m) the chain's highest normal-mode frequency. The
-# limit itself keeps the run bounded; the fraction sets the phase error
-# (omega dt)**2 / 24 per period of the fastest mode to ~3e-4, and keeps the
-# count of rounded position updates (LAMMPS rounds each to an ulp) low.
-STEP_FRACTION = 0.045
-# Table: overlap spacing at most this fraction of the smallest overlap that
-# carries the signal, so the cubic spline's error (5/384) (h/delta)**4 is ~1e-8.
+TABLE_SPACINGS = ("rsq", "r")   # knots of the written table: even in r**2 or in r
+PAIRS = ("table", "lepton")     # tabulated contact, or the analytic expression
+# Table (at the budget's reference tolerance, see budget.table_factor): overlap
+# spacing at most this fraction of the smallest overlap that carries the
+# signal, so the cubic spline's error (5/384) (h/delta)**4 is ~1e-8.
 TABLE_SPACING_FRACTION = 1.0 / 40.0
 # contacts that open and close under a strong impulse: relative impulse error of
 # one passage through the table's first interval (5e-11 keeps LAMMPS within 1e-6
@@ -59,11 +55,6 @@ PEAK_LAG_GRAINS = 2.0
 FIT_FROM_FRACTION = 1.0 / 24.0   # fits start at this fraction of the measured depth
 PROBES_ABOVE = 6             # probes between grain 1 and the fit range
 SEGMENTS = 8                 # run segments, each with its own dump files
-SAMPLES_PER_PERIOD = 16      # quartic peak refinement: peaks to ~2e-4 at 16 per period
-# LAMMPS rounds every position update to an ulp of the grain's coordinate; on a
-# 3000-grain compact deck that leaves LAMMPS 5e-6 to 1e-5 (relative, weak impulse)
-# from the reference whatever the table. The run fails beyond twice that floor.
-CROSSCHECK_TOLERANCE = 2e-5
 REFLECTION_GUARD = 1.1       # the floor's echo must stay this far (in time) from the last sample
 
 
@@ -92,11 +83,18 @@ class Scene:
     (deepest measured grain): ``None`` lets the scene choose (see ``derived``).
     probes: probe grains log-spaced over the fit range (a few more sit above it).
     snapshots: whole-chain velocity snapshots, when the leading peak is at
-    log-spaced depths. table_points / table_style:
-    the LAMMPS table (``None`` chooses the length). engine: ``lammps`` (cross-checked
-    against the reference) or ``reference`` alone. crosscheck_tolerance: the
-    largest allowed ``max|dv| / max|v|`` at a probe. compact_deck: write the
-    deck with contact distance ``deck_diameter`` instead of ``diameter`` (see there).
+    log-spaced depths. table_points / table_style / table_spacing:
+    the LAMMPS table (``None`` chooses the length). pair: ``table`` or
+    ``lepton`` (the analytic law, no table; slower). engine: ``lammps``
+    (cross-checked against the reference) or ``reference`` alone.
+    tolerance: the error budget, relative error allowed on peak velocity; the
+    scene picks the step, table and sampling that meet it (see ``budget``).
+    crosscheck_tolerance: the largest allowed ``max|dv| / max|v|`` at a probe
+    (``None``: the budget's engine share). samples_per_period: probe samples
+    per period of the top contact (``None``: from the budget). compact_deck:
+    write the deck with contact distance ``deck_diameter`` instead of
+    ``diameter`` (see there). ``grains=None`` with a ``depth`` makes the chain
+    just long enough for the floor's echo to stay out of the measurement.
     """
 
     p: float = 1.5
@@ -104,7 +102,7 @@ class Scene:
     mass: float = 1.0
     diameter: float = 100.0
     gravity: float = 1.0
-    grains: int = 3000
+    grains: int | None = 3000
     v_impulse: float = 1e-3
     timestep: float | None = None
     duration: float | None = None
@@ -114,10 +112,32 @@ class Scene:
     table_points: int | None = None
     table_style: str = "spline"
     engine: str = "lammps"
-    crosscheck_tolerance: float = CROSSCHECK_TOLERANCE
+    crosscheck_tolerance: float | None = None
     compact_deck: bool = True
+    tolerance: float = budget.TOLERANCE
+    samples_per_period: float | None = None
+    table_spacing: str = "rsq"
+    pair: str = "table"
 
     def __post_init__(self):
+        _finite("tolerance", self.tolerance, positive=True)
+        if not 1e-9 <= self.tolerance <= 0.1:
+            raise InputError("tolerance", self.tolerance, "expected 1e-9 to 0.1")
+        if self.samples_per_period is not None:
+            _finite("samples_per_period", self.samples_per_period, positive=True)
+            if not 4 <= self.samples_per_period <= 10_000:
+                raise InputError("samples_per_period", self.samples_per_period,
+                                 "expected 4 to 10000")
+        if self.table_spacing not in TABLE_SPACINGS:
+            raise InputError("table_spacing", self.table_spacing,
+                             f"expected one of {', '.join(TABLE_SPACINGS)}")
+        if self.pair not in PAIRS:
+            raise InputError("pair", self.pair, f"expected one of {', '.join(PAIRS)}")
+        if self.grains is None:
+            if self.depth is None:
+                raise InputError("grains", None, "a chain chosen from the depth needs a depth")
+            _finite("depth", self.depth, positive=True, integer=True)
+            object.__setattr__(self, "grains", chain_length(self))
         _finite("p", self.p, positive=True)
         if not 1.0 <= self.p <= MAX_P:
             raise InputError("p", self.p, f"expected 1 <= p <= {MAX_P:g} (for p < 1 the contact "
@@ -134,8 +154,10 @@ class Scene:
             raise InputError("probes", self.probes,
                              f"expected at least {FIT_MIN_POINTS} (a fit needs that many points)")
         _finite("snapshots", self.snapshots, nonnegative=True, integer=True)
-        _finite("crosscheck_tolerance", self.crosscheck_tolerance, positive=True)
-        for name in ("p", "eta", "mass", "diameter", "gravity", "v_impulse", "crosscheck_tolerance"):
+        if self.crosscheck_tolerance is not None:
+            _finite("crosscheck_tolerance", self.crosscheck_tolerance, positive=True)
+            object.__setattr__(self, "crosscheck_tolerance", float(self.crosscheck_tolerance))
+        for name in ("p", "eta", "mass", "diameter", "gravity", "v_impulse", "tolerance"):
             object.__setattr__(self, name, float(getattr(self, name)))
         object.__setattr__(self, "grains", int(self.grains))
         object.__setattr__(self, "probes", int(self.probes))
@@ -270,13 +292,61 @@ class Scene:
     def stability_limit(self) -> float:
         return 2.0 / self.omega_max
 
+    @cached_property
+    def signal_omega(self) -> float:
+        """sqrt(k/m) of the stiffest contact the measured signal crosses: the
+        deepest probe's static overlap plus the impulse's dynamic bound."""
+        delta = float(self.static_overlaps[self.measured_depth - 1]) + self.dynamic_overlap
+        return math.sqrt(float(contact.stiffness(delta, self.eta, self.p)) / self.mass)
+
     @property
     def auto_timestep(self) -> float:
-        return STEP_FRACTION * self.stability_limit
+        """The largest step within the budget's timestep share, at most
+        ``budget.MAX_STEP_FRACTION`` of the stability limit."""
+        return min(budget.timestep_for(self.signal_omega, self.p, self.tolerance),
+                   budget.MAX_STEP_FRACTION * self.stability_limit)
+
+    @property
+    def check_tolerance(self) -> float:
+        """The cross-check's tolerance: as given, or the budget's engine share."""
+        if self.crosscheck_tolerance is not None:
+            return self.crosscheck_tolerance
+        return budget.engine_allowance(self.tolerance)
+
+    @property
+    def samples(self) -> float:
+        """Probe samples per period of the top contact."""
+        if self.samples_per_period is not None:
+            return self.samples_per_period
+        return budget.samples_for(self.tolerance)
+
+    def error_budget(self) -> dict:
+        """The budget, the choice made from it and the error predicted for each part."""
+        e_step = budget.timestep_error(self.signal_omega, self.dt, self.p)
+        period = self.sample_every * self.dt
+        e_sample = budget.sampling_error(self.top_period / period)
+        allowance = self.check_tolerance
+        return {
+            "tolerance": self.tolerance,
+            "shares": dict(budget.SHARES),
+            "choice": {"timestep": self.dt, "samples_per_period": self.top_period / period,
+                       "sample_every": self.sample_every, "table_length": self.table_length},
+            "predicted": {"timestep": e_step, "sampling": e_sample, "engine_allowance": allowance,
+                          "total": e_step + e_sample + allowance},
+            "model": {"timestep": f"{budget.C_STEP} / p**2 * (omega dt)**2, omega = {self.signal_omega:.6g}",
+                      "sampling": f"{budget.C_SAMPLE} * ({budget.SAMPLES_REF:g} / S)**4",
+                      "engine": "measured by the cross-check in every run"},
+        }
 
     @property
     def dt(self) -> float:
         return self.timestep if self.timestep is not None else self.auto_timestep
+
+    @property
+    def contacts_stay_closed(self) -> bool:
+        """No contact can open: the bound on |change of overlap| (it holds for
+        compression and extension alike) is below the smallest static overlap."""
+        return self.gravity > 0.0 and self.dynamic_overlap < float(self.static_overlaps[0])
 
     # -- table -----------------------------------------------------------
     @property
@@ -295,10 +365,11 @@ class Scene:
         the spline misses it over one knot interval h: an impulse error
         ~ (h / delta_dyn)**(p + 1) relative, kept to OPENING_ERROR.
         """
+        factor = budget.table_factor(self.tolerance)
         if self.strongly_nonlinear:
-            return self.dynamic_overlap * OPENING_ERROR ** (1.0 / (self.p + 1.0))
+            return factor * self.dynamic_overlap * OPENING_ERROR ** (1.0 / (self.p + 1.0))
         top = float(self.static_overlaps[0])
-        return TABLE_SPACING_FRACTION * top if top > 0 else math.inf
+        return factor * TABLE_SPACING_FRACTION * top if top > 0 else math.inf
 
     @cached_property
     def table_length(self) -> int:
@@ -315,7 +386,7 @@ class Scene:
         d0 = self.deck_diameter
         r_lo = d0 - self.max_overlap
         where = d0 if self.strongly_nonlinear else r_lo
-        dg = min(r_lo * r_lo * RSQ_RELATIVE_SPACING, 2.0 * where * self.table_spacing_target)
+        dg = min(r_lo * r_lo * RSQ_RELATIVE_SPACING * budget.table_factor(self.tolerance), 2.0 * where * self.table_spacing_target)
         n = math.ceil((d0 * d0 - r_lo * r_lo) / dg) + 1
         return int(min(max(n, 1000), MAX_TABLE_POINTS))
 
@@ -403,15 +474,20 @@ class Scene:
         return np.unique(np.round(np.concatenate([above, fitted])).astype(int))
 
     @cached_property
-    def sample_every(self) -> int:
-        """Steps between probe samples: SAMPLES_PER_PERIOD per period of the fastest
-        signal a probe sees (the top contact's, or the impulse's collision time)."""
+    def top_period(self) -> float:
+        """Period of the fastest signal a probe sees: the top contact's, or the
+        impulse's collision time."""
         delta = float(self.static_overlaps[0]) + self.dynamic_overlap
         k = float(contact.stiffness(max(delta, float(self.static_overlaps[0])), self.eta, self.p))
         period = 2.0 * math.pi / math.sqrt(k / self.mass)
         if self.dynamic_overlap > 0 and self.v_impulse > 0:
             period = min(period, 4.0 * self.dynamic_overlap / self.v_impulse)
-        return max(1, int(period / SAMPLES_PER_PERIOD / self.dt))
+        return period
+
+    @cached_property
+    def sample_every(self) -> int:
+        """Steps between probe samples: ``samples`` per ``top_period``."""
+        return max(1, int(self.top_period / self.samples / self.dt))
 
     @cached_property
     def segment_ends(self) -> list[int]:
@@ -463,4 +539,29 @@ class Scene:
             "deck_diameter": self.deck_diameter,
             "deck_types": self.deck_types,
             "deck_skin": self.deck_skin,
+            "crosscheck_tolerance": self.check_tolerance,
+            "error_budget": self.error_budget(),
         }
+
+
+def chain_length(scene: Scene) -> int:
+    """Fewest grains whose floor echo stays out of the measurement down to
+    ``scene.depth`` (the scene's other inputs as given)."""
+    depth = int(scene.depth)
+
+    def reaches(n: int) -> bool:
+        try:
+            trial = scene.replace(grains=n, depth=None, duration=None)
+        except InputError:
+            return False
+        return trial.auto_depth >= depth
+
+    lo, hi = depth, depth
+    while not reaches(hi):
+        lo, hi = hi, 2 * hi
+        if hi > MAX_GRAINS:
+            raise InputError("depth", depth, f"needs a chain longer than {MAX_GRAINS} grains")
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (lo, mid) if reaches(mid) else (mid, hi)
+    return hi if not reaches(lo) else lo

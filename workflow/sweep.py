@@ -35,7 +35,7 @@ from . import store
 from .errors import CrossCheckError, InputError
 from .scene import Scene
 
-CACHE_VERSION = 2
+CACHE_VERSION = 3
 INDEX_JSON = "sweep.json"
 INDEX_CSV = "sweep.csv"
 QUANTITIES = ("velocity", "displacement", "speed", "width", "rise_time")
