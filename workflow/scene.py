@@ -135,7 +135,7 @@ class Scene:
             raise InputError("pair", self.pair, f"expected one of {', '.join(PAIRS)}")
         if self.grains is None:
             if self.depth is None:
-                raise InputError("grains", None, "a chain chosen from the depth needs a depth")
+                raise InputError("grains", "auto", "a chain chosen from the depth needs a depth")
             _finite("depth", self.depth, positive=True, integer=True)
             object.__setattr__(self, "grains", chain_length(self))
         _finite("p", self.p, positive=True)
