@@ -24,5 +24,4 @@ def test_two_ranks_match_the_serial_run(tmp_path):
     assert ok.sum() > 10
     assert np.allclose(pa.v_peak[ok], pb.v_peak[ok], rtol=1e-10, atol=0)
     assert np.allclose(pa.t_peak[ok], pb.t_peak[ok], rtol=1e-10, atol=0)
-    assert "2 by 1" in (tmp_path / "r2" / deck.LOG).read_text() or \
-           "1 by 1 by 2" in (tmp_path / "r2" / deck.LOG).read_text()
+    assert "1 by 1 by 2 MPI processor grid" in (tmp_path / "r2" / deck.LOG).read_text()

@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import budget, deck, engine, fits, observables, reference, store
+from . import deck, engine, fits, observables, reference, store
 from .scene import Scene
 
 SCENES = {
@@ -59,7 +59,6 @@ class Config:
     changes: tuple = ()                    # Scene.replace(**dict(changes))
     style: deck.Style = deck.TAILORED
     scheme: str = "verlet"
-    window: bool = False
 
     def scene(self, base: Scene) -> Scene:
         return base.replace(**dict(self.changes))
@@ -71,7 +70,7 @@ class Config:
                        table_spacing=scene.table_spacing, table_length=scene.table_length,
                        compact_deck=scene.compact_deck)
         else:
-            out.update(scheme=self.scheme, window=self.window)
+            out.update(scheme=self.scheme)
         return out
 
 
@@ -135,7 +134,7 @@ def run_config(base: Scene, config: Config, work: Path, repeats: int):
             wall, traj = _lammps_once(scene, config.style, work / "run")
             atom_steps = scene.grains * scene.steps
         else:
-            res = reference.run(scene, scheme=config.scheme, window=config.window)
+            res = reference.run(scene, scheme=config.scheme)
             wall, traj, atom_steps = res.wall_s, res.trajectory, res.atom_steps
         walls.append(wall)
     return scene, min(walls), atom_steps, _peaks(traj, scene)
@@ -354,8 +353,10 @@ def run(out: Path, smoke: bool = False, repeats: int | None = None, scenes=None,
                 progress(f"  {cfg.label:<26} {wall:8.2f} s   v_peak {err['v_peak']:.2e}   "
                          f"t_arrival {err['t_arrival']:.2e}   exponents {err['exponent']:.1e}")
             results[name] = conv
-        base = Scene(**table["default" if "default" in table else names[0]])
-        conv = results.get("default") or converge(base)
+        base_name = "default" if "default" in table else names[0]
+        base = Scene(**table[base_name])
+        conv = results.get(base_name) or converge(
+            base, threshold=SMOKE_CONVERGED if smoke else CONVERGED)
         progress("savings: tailored against naive, then each saving alone")
         sav = savings(base, conv, work, repeats, progress,
                       naive_grains=2 * base.grains if smoke else NAIVE_GRAINS)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import os
+import subprocess
 import sys
 import threading
 import time
@@ -100,14 +101,13 @@ def run_lmp(folder: Path, input_name: str, ranks: int = 1,
     """Run the deck with the wheel's ``lmp`` executable, under the mpich wheel's
     ``mpiexec -n ranks`` when ranks > 1 (LAMMPS splits the chain along z into
     that many domains). Returns the wall time in seconds."""
-    import subprocess
     cmd = [str(_executable("lmp")), "-nocite", "-in", input_name, "-log", log_name,
            "-screen", "none"]
     if ranks > 1:
         cmd = [str(_executable("mpiexec")), "-n", str(int(ranks)), *cmd]
     env = dict(os.environ)
-    lib = Path(sys.prefix) / "lib"
-    env["LD_LIBRARY_PATH"] = os.pathsep.join(filter(None, [str(lib), env.get("LD_LIBRARY_PATH")]))
+    libs = [str(p.parent) for p in _mpi_candidates() if p.exists()][:1]
+    env["LD_LIBRARY_PATH"] = os.pathsep.join(filter(None, [*libs, env.get("LD_LIBRARY_PATH")]))
     t0 = time.perf_counter()
     res = subprocess.run(cmd, cwd=folder, env=env, capture_output=True, text=True)
     wall = time.perf_counter() - t0

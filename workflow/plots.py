@@ -131,19 +131,21 @@ _FAMILIES = (  # config label prefix -> marker, colour
 
 
 def work_precision(points, scene_name: str, tolerance: float = 1e-4, floor: float = 1e-9):
-    """Error on the leading velocity peak against wall time, every configuration
-    labelled; errors below ``floor`` are drawn on it, missing peaks at the top."""
-    ax = _axes(None, figsize=(8.0, 5.6))
+    """Error on the leading velocity peak against wall time; every configuration
+    is numbered at its point and named in the legend. Errors below ``floor`` are
+    drawn on it, missing peaks at the top."""
+    ax = _axes(None, figsize=(10.0, 5.6))
     errs = [p["errors"]["v_peak"] for p in points]
     finite = [e for e in errs if np.isfinite(e)]
     top = max(finite + [tolerance]) * 3.0
-    for p, e in zip(points, errs):
+    for i, (p, e) in enumerate(zip(points, errs), start=1):
         marker, colour = next(((m, c) for key, m, c in _FAMILIES if p["config"].startswith(key)),
                               ("o", "grey"))
         y = top if not np.isfinite(e) else max(e, floor)
         ax.plot(p["wall_s"], y, marker=marker, color=colour, ms=9 if marker == "*" else 6,
-                mfc=colour if p["engine"] == "lammps" else "none", ls="none")
-        ax.annotate(p["config"], (p["wall_s"], y), fontsize=6, xytext=(3, 2),
+                mfc=colour if p["engine"] == "lammps" else "none", ls="none",
+                label=f"{i}: {p['config']}")
+        ax.annotate(str(i), (p["wall_s"], y), fontsize=7, xytext=(3, 2),
                     textcoords="offset points")
     ax.axhline(tolerance, color="k", lw=0.8, ls="--", label=f"default tolerance {tolerance:g}")
     ax.set_xscale("log")
@@ -151,5 +153,5 @@ def work_precision(points, scene_name: str, tolerance: float = 1e-4, floor: floa
     ax.set_xlabel("wall time (s)")
     ax.set_ylabel("max relative error of the leading velocity peak")
     ax.set_title(f"work-precision, scene {scene_name} (filled: LAMMPS, open: reference)")
-    ax.legend(loc="lower left", fontsize=7)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6.5, frameon=False)
     return ax

@@ -112,7 +112,6 @@ def chain_acceleration(delta0: np.ndarray, eta: float, p: float, mass: float, fl
     ``1..n`` are computed, grain n + 1 held where it is (``out[..., n:]`` is
     left as it was).
     """
-    m = len(delta0)
     excess = contact_excess(np.asarray(delta0, float), eta, p)
     inv_m = 1.0 / mass
     buffers = {}
@@ -176,11 +175,10 @@ class Gear3:
 
     CORRECTOR = (1.0 / 6.0, 5.0 / 6.0, 1.0, 1.0 / 3.0)
 
-    def __init__(self, psi, v, a, jerk, dt):
+    def __init__(self, v, a, jerk, dt):
         self.r1 = v * dt
         self.r2 = a * (0.5 * dt * dt)
         self.r3 = jerk * (dt ** 3 / 6.0)
-        self.dt = dt
 
     def step(self, psi, v, a, accel, dt, n=None):
         sl = np.s_[..., :n]
@@ -219,7 +217,7 @@ def window_sizes(scene: Scene, steps: int) -> np.ndarray:
     bound (1.2 times the larger of sound and solitary speed) at the block's
     end, plus WINDOW_MARGIN, rounded up to a multiple of 64."""
     t = (np.arange(steps // WINDOW_EVERY + 1) + 1) * WINDOW_EVERY * scene.dt
-    times = scene._arrival_times(1.2, scene.v_impulse)
+    times = scene.arrival_times(1.2)
     front = np.searchsorted(times, t)
     n = front + WINDOW_MARGIN
     return np.minimum(scene.grains, -(-n // 64) * 64)
@@ -295,7 +293,7 @@ def run_batch(scenes, steps=None, scheme: str = "verlet",
     v[:, 0] = [s.v_impulse for s in scenes]
     a = accel(psi, np.empty_like(psi))
     if scheme == "gear3":
-        stepper = Gear3(psi, v, a, initial_jerk(scene, psi, v), dt).step
+        stepper = Gear3(v, a, initial_jerk(scene, psi, v), dt).step
     else:
         stepper = step_verlet if scheme == "verlet" else step_yoshida4
     fastest = max(scenes, key=lambda s: s.v_impulse)

@@ -323,13 +323,13 @@ class Scene:
     def error_budget(self) -> dict:
         """The budget, the choice made from it and the error predicted for each part."""
         e_step = budget.timestep_error(self.signal_omega, self.dt, self.p)
-        period = self.sample_every * self.dt
-        e_sample = budget.sampling_error(self.top_period / period)
+        samples = self.top_period / (self.sample_every * self.dt)   # as rounded to whole steps
+        e_sample = budget.sampling_error(samples)
         allowance = self.check_tolerance
         return {
             "tolerance": self.tolerance,
             "shares": dict(budget.SHARES),
-            "choice": {"timestep": self.dt, "samples_per_period": self.top_period / period,
+            "choice": {"timestep": self.dt, "samples_per_period": samples,
                        "sample_every": self.sample_every, "table_length": self.table_length},
             "predicted": {"timestep": e_step, "sampling": e_sample, "engine_allowance": allowance,
                           "total": e_step + e_sample + allowance},
@@ -396,9 +396,11 @@ class Scene:
         """Long-wave speed at each contact, grains per unit time: sqrt(k_n / m)."""
         return np.sqrt(contact.stiffness(self.static_overlaps, self.eta, self.p) / self.mass)
 
-    def _arrival_times(self, speed_factor: float, v_grain: float) -> np.ndarray:
+    def arrival_times(self, speed_factor: float = 1.0, v_grain: float | None = None) -> np.ndarray:
         """Time for the leading signal to reach depth 0..N: each grain is crossed at
-        the larger of the local sound speed and the solitary-wave speed."""
+        the larger of the local sound speed and the solitary-wave speed (of a
+        grain moving at ``v_grain``, by default the impulse)."""
+        v_grain = self.v_impulse if v_grain is None else v_grain
         key = (speed_factor, v_grain)
         cache = self.__dict__.setdefault("_arrivals", {})
         if key not in cache:
@@ -408,9 +410,8 @@ class Scene:
         return cache[key]
 
     def travel_time(self, h, speed_factor: float = 1.0, v_grain: float | None = None) -> float:
-        """Time for the leading signal to reach depth h (see _arrival_times)."""
-        v = self.v_impulse if v_grain is None else v_grain
-        times = self._arrival_times(speed_factor, v)
+        """Time for the leading signal to reach depth h (see arrival_times)."""
+        times = self.arrival_times(speed_factor, v_grain)
         return float(np.interp(h, np.arange(len(times)), times))
 
     def peak_time(self, h) -> float:
@@ -556,7 +557,9 @@ def chain_length(scene: Scene) -> int:
             return False
         return trial.auto_depth >= depth
 
-    lo, hi = depth, depth
+    if reaches(depth):
+        return depth
+    lo, hi = depth, 2 * depth          # lo is too short, hi is tried next
     while not reaches(hi):
         lo, hi = hi, 2 * hi
         if hi > MAX_GRAINS:
@@ -564,4 +567,4 @@ def chain_length(scene: Scene) -> int:
     while hi - lo > 1:
         mid = (lo + hi) // 2
         lo, hi = (lo, mid) if reaches(mid) else (mid, hi)
-    return hi if not reaches(lo) else lo
+    return hi
