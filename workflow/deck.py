@@ -205,13 +205,17 @@ def _pair_lines(scene: Scene, style: Style) -> list[str]:
             f"pair_coeff      * * {TABLE} {TABLE_KEYWORD} {fmt(d0)}"]
 
 
+ENERGY_COLUMNS = ("Step", "c_ke", "c_pe", "f_gravity")   # thermo columns, as LAMMPS heads them
+
+
 def _extra_output(scene: Scene, style: Style) -> list[str]:
-    lines = []
-    if style.thermo_every:
-        lines += ["thermo_style    custom step pe ke etotal",
-                  f"thermo          {style.thermo_every}"]
-    else:
-        lines.append("thermo          0")
+    lines = [
+        "compute         ke all ke",
+        "compute         pe all pe pair",
+        "thermo_style    custom step c_ke c_pe f_gravity",
+        "thermo_modify   norm no format float %.17g",
+        f"thermo          {style.thermo_every}",
+    ]
     if style.full_dump_every:
         lines += [f"dump            everything all custom {style.full_dump_every} {FULL_DUMP} "
                   "id type x y z vx vy vz",
@@ -219,7 +223,10 @@ def _extra_output(scene: Scene, style: Style) -> list[str]:
     return lines
 
 
-def input_text(scene: Scene, style: Style = TAILORED) -> str:
+def setup_text(scene: Scene, style: Style = TAILORED) -> str:
+    """The deck up to its first run: atoms, contact, neighbours, fixes, step,
+    output. Every ``run`` prints the total energy (kinetic, pair, gravity's
+    field) at its first and last step, to 17 digits (see ``energy``)."""
     n = scene.grains
     probes = " ".join(str(int(g)) for g in scene.probe_grains)
     d0 = scene.deck_diameter
@@ -263,6 +270,11 @@ def input_text(scene: Scene, style: Style = TAILORED) -> str:
         *_extra_output(scene, style),
         "",
     ]
+    return "\n".join(lines)
+
+
+def input_text(scene: Scene, style: Style = TAILORED) -> str:
+    lines = [setup_text(scene, style)]
     start = 0
     for k, (end, snaps) in enumerate(zip(scene.segment_ends, segment_snapshots(scene))):
         lines += _segment_lines(scene, k, start, end, snaps)

@@ -1,6 +1,7 @@
 """The few errors the workflow raises, each a subclass of a built-in.
 
 ``InputError`` is a bad scene or option, refused before any engine starts.
+``StabilityError`` is a run that blew up, caught by the run-time guards.
 ``EngineError`` carries the engine's own message (for LAMMPS, the text of its
 ``ERROR:`` line). ``CrossCheckError`` means LAMMPS and the reference integrator
 disagree by more than the scene's tolerance, so the run is not a result.
@@ -21,3 +22,15 @@ class EngineError(RuntimeError):
 
 class CrossCheckError(RuntimeError):
     """LAMMPS and the reference integrator disagree beyond the tolerance."""
+
+
+class StabilityError(RuntimeError):
+    """A run blew up: a value that is not finite, an overlap beyond the contact
+    table, or an energy error past the threshold. ``cause`` names which, ``step``
+    where it was seen, ``suggested_timestep`` a step to try instead."""
+
+    def __init__(self, engine: str, cause: str, step: int, suggested_timestep: float):
+        self.engine, self.cause, self.step = engine, cause, step
+        self.suggested_timestep = suggested_timestep
+        super().__init__(f"{engine} became unstable at step {step}: {cause}; "
+                         f"try --timestep {suggested_timestep:.3g}")
