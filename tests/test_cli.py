@@ -49,7 +49,7 @@ def test_reference_engine_json(tmp_path):
     assert set(out["exponents"]) == {"velocity", "displacement", "speed", "width", "rise_time"}
     for q in out["exponents"].values():
         assert set(q) == {"exponent", "stderr", "systematic", "fit_range"}
-    assert set(out["timings"]) == {"engine_s", "reference_s", "overhead_s", "total_s"}
+    assert set(out["timings"]) == {"engine_s", "reference_s", "overhead_s", "total_s", "peak_memory_mb"}
     assert out["crosscheck"]["max_rel_velocity_diff"] is None
 
 

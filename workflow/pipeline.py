@@ -65,6 +65,12 @@ def _versions(lammps_version: str | None) -> dict:
     return v
 
 
+def peak_memory_mb() -> float:
+    """Largest resident set of this process so far (LAMMPS runs inside it), in MiB."""
+    import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
 def _warm_up():
     """Import what post-processing needs and draw once, while LAMMPS runs:
     this core is otherwise idle then."""
@@ -231,7 +237,8 @@ def run_scene(scene: Scene, out, progress=lambda msg: None, keep_dumps: bool = T
         total = time.perf_counter() - t_start
         # overhead: what the user waits for beyond the slower engine (the two run at once)
         timings = {"engine_s": engine_s, "reference_s": ref.wall_s,
-                   "overhead_s": total - max(engine_s, ref.wall_s), "total_s": total}
+                   "overhead_s": total - max(engine_s, ref.wall_s), "total_s": total,
+                   "peak_memory_mb": peak_memory_mb()}
         store.write_json(tmp / FILES["scene"], {
             "status": status, "inputs": scene.inputs(), "derived": scene.derived(),
             "versions": _versions(lammps_version), "git_commit": _git_commit(),
