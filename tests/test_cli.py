@@ -65,8 +65,9 @@ def test_quiet_chain_reports_null_exponents(tmp_path):
 
 @pytest.mark.lammps
 def test_crosscheck_failure_exits_nonzero_and_is_marked(tmp_path):
-    # a 100-knot linear table is far off the power law: LAMMPS must not pass for the reference
-    res = granchain("run", "--grains", "200", "--table-style", "linear", "--table-points", "100",
+    # LAMMPS's table and rounding put it 5.7e-8 (relative) from the reference at v_i = 1, an
+    # absolute dv far above the 1e-10 floor: a tolerance of 1e-9 cannot pass
+    res = granchain("run", "--grains", "200", "--v-impulse", "1", "--crosscheck-tolerance", "1e-9",
                     "--quiet", "--json", "--out", str(tmp_path / "f"))
     assert res.returncode == 1 and "cross-check failed" in res.stderr
     assert json.loads(res.stdout)["crosscheck"]["status"] == "failed"
@@ -84,3 +85,16 @@ def test_out_that_granchain_did_not_write_is_never_replaced(tmp_path):
         res = granchain(*cmd, "--out", str(precious))
         assert res.returncode == 2 and "--out" in res.stderr and len(res.stderr.splitlines()) == 1
     assert (precious / "chapter1.tex").read_text() == "years of work"
+
+
+@pytest.mark.lammps
+def test_a_coarse_table_is_named_as_the_cause(tmp_path):
+    # a 100-knot linear table is far off the power law: the static chain is not in balance in
+    # LAMMPS and its energy runs away, while the reference (same step) keeps its own
+    res = granchain("run", "--grains", "200", "--table-style", "linear", "--table-points", "100",
+                    "--quiet", "--out", str(tmp_path / "f"))
+    assert res.returncode == 1 and len(res.stderr.strip().splitlines()) == 1
+    assert "LAMMPS became unstable" in res.stderr and "--table-points" in res.stderr
+    record = json.loads((tmp_path / "f.failed" / "scene.json").read_text())
+    assert record["status"] == "failed" and record["failure"]["engine"] == "LAMMPS"
+    assert not (tmp_path / "f").exists() and not (tmp_path / "f.failed" / "fit.json").exists()

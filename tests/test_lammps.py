@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from workflow import deck, dumps, engine, pipeline
-from workflow.errors import EngineError
+from workflow.errors import EngineError, StabilityError
 from workflow.scene import Scene
 
 pytestmark = pytest.mark.lammps
@@ -109,8 +109,13 @@ def test_failed_run_keeps_earlier_results(tmp_path, monkeypatch):
         files[deck.INPUT] = files[deck.INPUT].replace("top set 0.0 0.0 0.001", "top set 0.0 0.0 0.3")
         return files
     monkeypatch.setattr(deck, "build", overdriven)
-    with pytest.raises(EngineError, match="table inner cutoff"):
+    with pytest.raises(StabilityError, match="table inner cutoff") as err:
         pipeline.run_scene(good, out)
+    assert "try --timestep" in str(err.value) and "run is untouched" in str(err.value)
     assert (out / "scene.json").read_text() == before
-    assert "table inner cutoff" in (tmp_path / "run.failed.log").read_text()
+    failed = tmp_path / "run.failed"
+    record = json.loads((failed / "scene.json").read_text())
+    assert record["status"] == "failed" and record["failure"]["kind"] == "unstable"
+    assert "table inner cutoff" in (failed / deck.LOG).read_text()
+    assert not list(failed.glob("*.dump")) and not (failed / "probes.npz").exists()
     assert not list(tmp_path.glob(".run.*"))

@@ -69,29 +69,37 @@ def lammps_energy(lmp, fix: str = "gravity", ke: str = "ke", pe: str = "pe") -> 
     return float(k) + float(u) + float(g)
 
 
-def read_log(path) -> tuple[np.ndarray, np.ndarray]:
-    """Steps and total energies from the thermo blocks of a LAMMPS log written
-    by a granchain deck (columns ``deck.ENERGY_COLUMNS``); a step printed twice
-    (the end of one run, the start of the next) is kept once."""
+# LAMMPS sums absolute energies: differences below this fraction of their
+# magnitude (|ke| + |pe| + |gravity's|) are rounding, not dynamics (16 ulps;
+# measured: 2.4 ulps on the default 3000-grain chain)
+ROUNDING = 16 * float(np.finfo(float).eps)
+
+
+def read_log(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Steps, total energies and their magnitudes (``|ke| + |pe| + |gravity's|``)
+    from the thermo blocks of a LAMMPS log written by a granchain deck (columns
+    ``deck.ENERGY_COLUMNS``); a step printed twice (the end of one run, the
+    start of the next) is kept once."""
     from .deck import ENERGY_COLUMNS
-    steps, energies = [], []
-    rows = False
+    steps, rows = [], []
+    inside = False
     with open(path, errors="replace") as fh:
         for line in fh:
             words = line.split()
             if tuple(words) == ENERGY_COLUMNS:
-                rows = True
+                inside = True
                 continue
-            if rows:
+            if inside:
                 try:
                     step, *values = (float(w) for w in words)
                 except ValueError:
-                    rows = False
+                    inside = False
                     continue
-                if len(values) != 3:
-                    rows = False
+                if len(values) != len(ENERGY_COLUMNS) - 1:
+                    inside = False
                     continue
                 if not steps or int(step) != steps[-1]:
                     steps.append(int(step))
-                    energies.append(sum(values))
-    return np.array(steps, dtype=np.int64), np.array(energies)
+                    rows.append(values)
+    values = np.array(rows).reshape(len(rows), len(ENERGY_COLUMNS) - 1)
+    return np.array(steps, dtype=np.int64), values.sum(axis=1), np.abs(values).sum(axis=1)

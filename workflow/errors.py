@@ -24,13 +24,20 @@ class CrossCheckError(RuntimeError):
     """LAMMPS and the reference integrator disagree beyond the tolerance."""
 
 
-class StabilityError(RuntimeError):
+class StabilityError(EngineError):
     """A run blew up: a value that is not finite, an overlap beyond the contact
     table, or an energy error past the threshold. ``cause`` names which, ``step``
-    where it was seen, ``suggested_timestep`` a step to try instead."""
+    where it was seen, ``suggested_timestep`` a step to try instead (or
+    ``advice`` says what else to change, where the step is not the cause)."""
 
-    def __init__(self, engine: str, cause: str, step: int, suggested_timestep: float):
+    def __init__(self, engine: str, cause: str, step: int | None,
+                 suggested_timestep: float | None, advice: str | None = None):
         self.engine, self.cause, self.step = engine, cause, step
         self.suggested_timestep = suggested_timestep
-        super().__init__(f"{engine} became unstable at step {step}: {cause}; "
-                         f"try --timestep {suggested_timestep:.3g}")
+        self.advice = advice or f"try --timestep {suggested_timestep:.3g}"
+        where = "" if step is None else f" at step {step}"
+        super().__init__(f"{engine} became unstable{where}: {cause}; {self.advice}")
+
+    def record(self) -> dict:
+        return {"kind": "unstable", "engine": self.engine, "cause": self.cause, "step": self.step,
+                "suggested_timestep": self.suggested_timestep, "advice": self.advice}

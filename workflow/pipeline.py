@@ -5,7 +5,10 @@ and publishes it by rename, so a folder under its own name is always a whole
 run. With the LAMMPS engine the reference integrator runs at the same time on
 the other core (LAMMPS releases the GIL while it runs), and the run fails with
 :class:`CrossCheckError` when the two disagree beyond the scene's tolerance;
-that run is still published, marked ``failed``, for inspection.
+that run is still published, marked ``failed``, for inspection. Both engines
+are guarded (``guard``): a run that blows up stops with
+:class:`StabilityError`, which names the cause and suggests a step, and is
+recorded as ``<out>.failed`` with no measurements in it.
 """
 
 from __future__ import annotations
@@ -20,8 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__, crosscheck, deck, engine, fits, observables, reference, store, theory
-from .errors import CrossCheckError, EngineError
+from . import (__version__, crosscheck, deck, energy, engine, fits, guard, observables, reference,
+               store, theory)
+from .errors import CrossCheckError, EngineError, StabilityError
 from .scene import Scene
 
 FILES = {
@@ -143,9 +147,21 @@ class _SegmentReader:
         return dumps.join(self.probes), dumps.join(self.snapshots)
 
 
+def _lammps_failure(scene: Scene, folder: Path, exc: EngineError) -> EngineError:
+    """LAMMPS's error as the workflow reports it: a blow-up (an overlap past
+    the table, atoms lost) becomes a StabilityError that suggests a step."""
+    if not guard.lammps_blowup(exc):
+        return exc
+    steps = energy.read_log(folder / deck.LOG)[0] if (folder / deck.LOG).exists() else []
+    after = f" (after step {int(steps[-1])}, the last energy record)" if len(steps) else ""
+    return StabilityError("LAMMPS", f"the dynamics blew up{after}: {str(exc).removeprefix('LAMMPS: ')}",
+                          None, guard.suggested_timestep(scene, scene.dt))
+
+
 def _run_engines(scene: Scene, folder: Path, progress):
     """LAMMPS in a thread, the reference here; both at once. Then, while LAMMPS
-    still runs, this core reads the dumps of its finished segments."""
+    still runs, this core reads the dumps of its finished segments. Either
+    engine blowing up raises StabilityError, once LAMMPS has stopped."""
     outcome = {}
 
     def lammps_job():
@@ -161,16 +177,31 @@ def _run_engines(scene: Scene, folder: Path, progress):
         reader = _SegmentReader(scene, folder)
     progress(f"{'LAMMPS and the reference' if thread else 'reference'}: "
              f"{scene.grains} grains, {scene.steps} steps of {scene.dt:.3g}")
-    ref = reference.run(scene)
-    _warm_up()
+    failure = None
+    try:
+        ref = reference.run(scene)
+        _warm_up()
+    except StabilityError as exc:
+        failure = exc
+    energy_record = None
     if thread is not None:
         while thread.is_alive():
             thread.join(0.02)
-            if "error" not in outcome:
-                reader.poll()
+            if "error" not in outcome and failure is None:
+                try:
+                    reader.poll()
+                except EngineError as exc:   # judged once LAMMPS has stopped
+                    failure = exc
+        if isinstance(outcome.get("error"), EngineError):
+            raise _lammps_failure(scene, folder, outcome["error"])
         if "error" in outcome:
             raise outcome["error"]
-    return ref, reader, outcome.get("engine_s", 0.0), outcome.get("version")
+    if failure is not None:
+        raise failure
+    if thread is not None:
+        energy_record = guard.check_lammps_energy(scene, *energy.read_log(folder / deck.LOG),
+                                                  reference_error=ref.energy_error)
+    return ref, reader, outcome.get("engine_s", 0.0), outcome.get("version"), energy_record
 
 
 def _analyse(scene: Scene, tmp: Path, ref, reader, progress):
@@ -201,10 +232,29 @@ def _analyse(scene: Scene, tmp: Path, ref, reader, progress):
     return traj, peaks, check
 
 
+def _record_failure(scene: Scene, tmp: Path, out: Path, exc: EngineError, t_start: float) -> Path:
+    """Publish a run that failed as ``<out>.failed``: its deck, LAMMPS's log and
+    a scene.json marked failed with the cause; no dumps and nothing measured,
+    so nothing in it reads as a result."""
+    for dump in tmp.glob("*.dump"):
+        dump.unlink()
+    failure = exc.record() if isinstance(exc, StabilityError) else {"kind": "engine error"}
+    store.write_json(tmp / FILES["scene"], {
+        "status": "failed", "failure": {**failure, "message": str(exc)},
+        "inputs": scene.inputs(), "derived": scene.derived(), "versions": _versions(None),
+        "git_commit": _git_commit(), "timings": {"total_s": time.perf_counter() - t_start},
+    })
+    target = out.with_name(out.name + ".failed")
+    store.publish(tmp, target)
+    return target
+
+
 def run_scene(scene: Scene, out, progress=lambda msg: None, keep_dumps: bool = True) -> RunResult:
     """Run ``scene`` into the folder ``out`` (replaced only by a complete run).
     A run that fails its cross-check goes to ``<out>.failed`` instead, marked
-    failed, and ``out`` keeps the previous result. ``keep_dumps=False`` deletes
+    failed, and ``out`` keeps the previous result; so does a run that blows up
+    (StabilityError) or that LAMMPS fails (EngineError), with its cause and no
+    measurements. ``keep_dumps=False`` deletes
     LAMMPS's raw dumps once they are read."""
     t_start = time.perf_counter()
     out = store.check_writable(out, replace=True)
@@ -215,12 +265,12 @@ def run_scene(scene: Scene, out, progress=lambda msg: None, keep_dumps: bool = T
         for name, text in deck.build(scene).items():
             (tmp / name).write_text(text)
         try:
-            ref, reader, engine_s, lammps_version = _run_engines(scene, tmp, progress)
+            ref, reader, engine_s, lammps_version, lammps_energy = _run_engines(scene, tmp, progress)
             traj, peaks, check = _analyse(scene, tmp, ref, reader, progress)
         except EngineError as exc:
-            kept = store.keep_log(tmp / deck.LOG, out)
-            raise EngineError(f"{exc} (LAMMPS log kept in {kept}; {out} is untouched)"
-                              if kept else str(exc)) from exc
+            failed = _record_failure(scene, tmp, out, exc, t_start)
+            exc.args = (f"{exc}; recorded in {failed}, and {out} is untouched",)
+            raise
         fitted = fits.fit_peaks(peaks, scene)
         th = theory.weak_exponents(scene.p)
         status = "failed" if check["status"] == "failed" else "ok"
@@ -244,6 +294,8 @@ def run_scene(scene: Scene, out, progress=lambda msg: None, keep_dumps: bool = T
             "versions": _versions(lammps_version), "git_commit": _git_commit(),
             "timings": timings,
             "reference": {"steps": ref.steps, "force_evaluations": ref.force_evaluations},
+            "energy": {"threshold": guard.ENERGY_THRESHOLD,
+                       "reference_max_rel_error": ref.energy_error, "lammps": lammps_energy},
         })
         target = out if status == "ok" else out.with_name(out.name + ".failed")
         files = {k: str(target / v) for k, v in FILES.items() if (tmp / v).exists()}

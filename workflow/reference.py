@@ -35,6 +35,7 @@ import time as _time
 import numpy as np
 
 from . import contact
+from .guard import EVERY as GUARD_EVERY, Guard
 from .scene import Scene
 from .trajectory import Trajectory
 
@@ -101,6 +102,7 @@ class ReferenceResult:
     final_psi: np.ndarray
     final_velocity: np.ndarray
     atom_steps: int = 0        # grains integrated, summed over steps
+    energy_error: float | None = None   # largest |E - E0| / (m v_i**2 / 2) the guard saw
 
 
 def chain_acceleration(delta0: np.ndarray, eta: float, p: float, mass: float, floor: bool = True):
@@ -232,10 +234,12 @@ def _check_batch(scenes):
 
 
 def run(scene: Scene, steps: int | None = None, scheme: str = "verlet",
-        window: bool = False) -> ReferenceResult:
+        window: bool = False, guard: bool = True) -> ReferenceResult:
     """Integrate the scene; sample probes every ``scene.sample_every`` steps
-    (step 0 included) and the whole chain at ``scene.snapshot_steps``."""
-    return run_batch([scene], None if steps is None else [steps], scheme, window)[0]
+    (step 0 included) and the whole chain at ``scene.snapshot_steps``. With
+    ``guard`` the run stops with StabilityError as soon as it blows up (see
+    ``guard``; checked every ``guard.EVERY`` steps and at the end)."""
+    return run_batch([scene], None if steps is None else [steps], scheme, window, guard)[0]
 
 
 class _Recorder:
@@ -275,7 +279,7 @@ class _Recorder:
 
 
 def run_batch(scenes, steps=None, scheme: str = "verlet",
-              window: bool = False) -> list[ReferenceResult]:
+              window: bool = False, guard: bool = True) -> list[ReferenceResult]:
     """Integrate scenes that share the chain and the step (they may differ in
     impulse, probes, sampling and length of run) as rows of one array; each
     result is the one ``run`` gives. ``steps``: one count per scene."""
@@ -299,19 +303,24 @@ def run_batch(scenes, steps=None, scheme: str = "verlet",
     fastest = max(scenes, key=lambda s: s.v_impulse)
     sizes = window_sizes(fastest, total) if window and scene.gravity > 0 else None
     recorders = [_Recorder(s, c, psi[j], v[j]) for j, (s, c) in enumerate(zip(scenes, counts))]
+    guards = [Guard(s, psi[j], v[j]) for j, s in enumerate(scenes)] if guard else []
     atom_steps = 0
     n = None
-    for step in range(1, total + 1):
-        if sizes is not None:
-            n = int(sizes[(step - 1) // WINDOW_EVERY])
-            n = None if n >= scene.grains else n
-        stepper(psi, v, a, accel, dt, n)
-        atom_steps += scene.grains if n is None else n
-        for j, rec in enumerate(recorders):
-            if step <= rec.steps:
-                rec.take(step, psi[j], v[j])
+    with np.errstate(over="ignore", invalid="ignore"):   # a blow-up is the guard's to report
+        for step in range(1, total + 1):
+            if sizes is not None:
+                n = int(sizes[(step - 1) // WINDOW_EVERY])
+                n = None if n >= scene.grains else n
+            stepper(psi, v, a, accel, dt, n)
+            atom_steps += scene.grains if n is None else n
+            for j, rec in enumerate(recorders):
+                if step <= rec.steps:
+                    rec.take(step, psi[j], v[j])
+                    if guards and (step % GUARD_EVERY == 0 or step == rec.steps):
+                        guards[j].enforce(step, psi[j], v[j])
     wall = (_time.perf_counter() - t0) / len(scenes)
     evaluations = SCHEMES[scheme]
     return [ReferenceResult(rec.trajectory(), rec.steps, evaluations * rec.steps + 1, wall,
-                            *(rec.final or (psi[j].copy(), v[j].copy())), atom_steps)
+                            *(rec.final or (psi[j].copy(), v[j].copy())), atom_steps,
+                            guards[j].worst if guards else None)
             for j, rec in enumerate(recorders)]

@@ -143,15 +143,6 @@ def publish(tmp: Path, out: Path) -> None:
         shutil.rmtree(old, ignore_errors=True)
 
 
-def keep_log(log: Path, out: Path) -> Path | None:
-    """Move a failed run's log beside ``out`` (as ``<out>.failed.log``)."""
-    if not Path(log).exists():
-        return None
-    kept = out.parent / f"{out.name}.failed.log"
-    os.replace(log, kept)
-    return kept
-
-
 def save_npz(path: Path, arrays: dict) -> None:
     with open(path, "wb") as fh:
         np.savez(fh, **arrays)
