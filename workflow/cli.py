@@ -115,6 +115,21 @@ def build_parser() -> argparse.ArgumentParser:
                        help="skip the serial against mpiexec -n 2 comparison")
     bench.add_argument("-v", "--verbose", action="store_true",
                        help="details: convergence of each scene's reference solution")
+    stress = sub.add_parser("stress", help="stability map, energy drift and scale test",
+                            description="Find the largest stable time step over p and v_i for "
+                                        "LAMMPS and each in-house scheme, set it beside the "
+                                        "scene's own step; track the energy over long runs; "
+                                        "time a 1e5-grain run.")
+    stress.add_argument("--out", default="results/stability",
+                        help="output folder (default results/stability)")
+    stress.add_argument("--smoke", action="store_true",
+                        help="a small map and short runs (a minute), for CI")
+    stress.add_argument("--engines", default=None,
+                        help="comma-separated subset of lammps, verlet, yoshida4, gear3 "
+                             "(default all)")
+    stress.add_argument("--drift-steps", dest="drift_steps", type=_number, default=None,
+                        help="steps of each energy-drift run (default 1000000, 20000 with --smoke)")
+    stress.add_argument("--quiet", action="store_true", help="no progress on stderr")
     for p in (run, deck_cmd):
         _scene_options(p)
     _scene_options(sweep, axes=True)
@@ -256,6 +271,22 @@ def _bench(out, args) -> int:
     return 0 if held else 1
 
 
+def _stress(out, args) -> int:
+    from . import stability
+    progress = (lambda m: None) if args.quiet else (lambda m: print(f"granchain: {m}", file=sys.stderr))
+    try:
+        summary = stability.run(out, smoke=args.smoke, engines=args.engines,
+                                drift_steps=args.drift_steps, progress=progress)
+    except EngineError as exc:
+        print(f"granchain: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"granchain: interrupted; {out} is untouched", file=sys.stderr)
+        return 130
+    print(stability.report(summary, out))
+    return 0 if summary["chosen_step_inside"] else 1
+
+
 def _write_deck(scene: Scene, out) -> int:
     from . import deck, store
     with store.staging(out) as tmp:
@@ -276,6 +307,13 @@ def main(argv=None) -> int:
         if args.command in ("sweep", "reproduce"):
             if args.jobs is not None and (not isinstance(args.jobs, int) or args.jobs < 1):
                 raise InputError("--jobs", args.jobs, "expected a whole number >= 1")
+        if args.command == "stress":
+            from . import stability
+            args.engines = stability.parse_engines(args.engines)
+            if args.drift_steps is not None and (not isinstance(args.drift_steps, int)
+                                                 or not 100 <= args.drift_steps <= 10**8):
+                raise InputError("--drift-steps", args.drift_steps,
+                                 "expected a whole number from 100 to 100000000")
         if args.command == "bench":
             from . import bench
             table = bench.SMOKE_SCENES if args.smoke else bench.SCENES
@@ -295,15 +333,18 @@ def main(argv=None) -> int:
                     raise InputError("--grains", exc.value, exc.allowed) from None
         elif args.command == "sweep":
             scenes = sweep_from_args(args)
-        else:
+        elif args.command in ("run", "deck"):
             scene = scene_from_args(args)
         from . import pipeline, store
-        out = store.check_writable(args.out, replace=args.command in ("run", "deck", "bench"))
+        out = store.check_writable(args.out,
+                                   replace=args.command in ("run", "deck", "bench", "stress"))
     except InputError as exc:
         print(f"granchain: {exc}", file=sys.stderr)
         return 2
     if args.command == "bench":
         return _bench(out, args)
+    if args.command == "stress":
+        return _stress(out, args)
     if args.command == "sweep":
         return _run_sweep(scenes, out, args)
     if args.command == "reproduce":

@@ -155,3 +155,68 @@ def work_precision(points, scene_name: str, tolerance: float = 1e-4, floor: floa
     ax.set_title(f"work-precision, scene {scene_name} (filled: LAMMPS, open: reference)")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=6.5, frameon=False)
     return ax
+
+
+# -- stability ------------------------------------------------------------------
+
+def stability_map(rows, engine: str, margin: float):
+    """One engine's map: the largest stable step against v_i for each p (with
+    the scene's estimate and its chosen step), its ratio to the estimate, and
+    how far inside it the chosen step sits."""
+    axes = grid(1, 3, size=(4.6, 3.8))
+    ps = sorted({r["p"] for r in rows})
+    for k, p in enumerate(ps):
+        mine = sorted((r for r in rows if r["p"] == p), key=lambda r: r["v_impulse"])
+        ok = [r for r in mine if r["status"] == "ok" and r.get("dt_max")]
+        v = [r["v_impulse"] for r in ok]
+        colour = f"C{k}"
+        axes[0].plot(v, [r["dt_max"] for r in ok], "o-", color=colour, ms=3, lw=1, label=f"p = {p:g}")
+        axes[0].plot(v, [r["estimate"] for r in ok], "--", color=colour, lw=0.7)
+        axes[0].plot(v, [r["chosen"] for r in ok], ":", color=colour, lw=1)
+        axes[1].plot(v, [r["ratio_to_estimate"] for r in ok], "o-", color=colour, ms=3, lw=1)
+        axes[2].plot(v, [r["margin"] for r in ok], "o-", color=colour, ms=3, lw=1)
+        refused = [r["v_impulse"] for r in mine if r["status"] == "refused"]
+        for ax in axes:
+            for x in refused:
+                ax.axvspan(x / 1.5, x * 1.5, color="0.9", lw=0)
+    axes[0].plot([], [], "k--", lw=0.7, label="estimate 2/omega_max")
+    axes[0].plot([], [], "k:", lw=1, label="chosen step")
+    axes[0].set_ylabel("time step")
+    axes[0].set_title(f"{engine}: largest stable step (solid)")
+    axes[1].axhline(1.0, color="k", lw=0.8, ls="--")
+    axes[1].set_ylabel("largest stable step / estimate")
+    axes[1].set_title("against the stiffness estimate")
+    axes[2].axhline(margin, color="k", lw=0.8, ls="--", label=f"required margin {margin:g}")
+    axes[2].set_ylabel("largest stable step / chosen step")
+    axes[2].set_title("margin of the chosen step")
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.set_xlabel("impulse v_i (grey: refused, overlaps past half a diameter)")
+    axes[0].set_yscale("log")
+    axes[2].set_yscale("log")
+    axes[0].legend(fontsize="x-small", frameon=False)
+    axes[2].legend(fontsize="x-small", frameon=False)
+    return axes[0]
+
+
+def energy_drift(drift):
+    """|E(t) - E(0)| / (m v_i^2 / 2) against step, one panel per drift scene."""
+    scenes = list(dict.fromkeys(d["scene"] for d in drift))
+    axes = grid(1, len(scenes), size=(5.4, 3.9))
+    for ax, name in zip(axes, scenes):
+        for k, d in enumerate(x for x in drift if x["scene"] == name):
+            if not d["record"]:
+                continue
+            s, e = np.array(d["record"]).T
+            lammps = d["engine"] == "lammps"   # drawn under Verlet's line, which it matches
+            ax.plot(s, np.maximum(np.abs(e), 1e-18), lw=2.2 if lammps else 0.8, color=f"C{k}",
+                    alpha=0.6 if lammps else 1.0, zorder=1 if lammps else 2,
+                    label=f"{d['engine']} (slope {d['drift_per_million_steps']:+.1e} per 1e6 steps)")
+        first = next(x for x in drift if x["scene"] == name)
+        ax.set_yscale("log")
+        ax.set_xlabel("step")
+        ax.set_ylabel("|E - E(0)| / impulse energy")
+        ax.set_title(f"{name}: p = {first['p']:g}, v_i = {first['v_impulse']:g}, "
+                     f"{first['grains']} grains, dt = {first['timestep']:.3g}", fontsize="medium")
+        ax.legend(fontsize="x-small", frameon=False, loc="lower right")
+    return axes
