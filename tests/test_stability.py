@@ -65,7 +65,11 @@ def test_stress_smoke_writes_the_map_and_the_drift(tmp_path):
     assert summary["chosen_step_inside"] is True
     rows = list(csv.DictReader((out / "map.csv").open()))
     assert {r["engine"] for r in rows} == set(stability.ENGINES)
-    for r in rows:
+    refused = [r for r in rows if r["status"] == "refused"]
+    # p = 1.5, v_i = 1e4 would press overlaps past half a diameter; p = 3 at 1e4 would not
+    assert {(r["p"], r["v_impulse"]) for r in refused} == {("1.5", "10000.0")}
+    assert all("validity" in r["cause"] for r in refused)
+    for r in (r for r in rows if r["status"] == "ok"):
         # every cell bracketed: stable at dt_max, unstable at dt_unstable, 1 % apart
         assert float(r["dt_max"]) < float(r["dt_unstable"])
         assert float(r["dt_unstable"]) / float(r["dt_max"]) <= 1.0 + 1.01 * stability.RESOLUTION

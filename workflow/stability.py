@@ -56,7 +56,7 @@ DRIFT_SCENES = {"weak": dict(p=1.5, v_impulse=1e-3), "strong": dict(p=1.5, v_imp
 SCALE_GRAINS = 100_000
 SCALE_DURATION = 2.0        # simulated time of the large-chain run
 
-SMOKE = dict(ps=(1.5, 3.0), v_impulses=(1e-3, 1e3), grains=40, drift_steps=20_000,
+SMOKE = dict(ps=(1.5, 3.0), v_impulses=(1e-3, 1e3, 1e4), grains=40, drift_steps=20_000,
              scale_grains=5_000)
 
 
@@ -213,7 +213,8 @@ def map_cell(p: float, v: float, engines, grains: int, folder: Path) -> list[dic
     try:
         scene = map_scene(p, v, grains)
     except InputError as exc:
-        return [{"engine": e, "p": p, "v_impulse": v, "status": "refused", "reason": exc.allowed}
+        return [{**dict.fromkeys(MAP_COLUMNS), "engine": e, "p": p, "v_impulse": v,
+                 "status": "refused", "cause": exc.allowed, "reason": exc.allowed}
                 for e in engines]
     base = {"p": p, "v_impulse": v, "status": "ok", "estimate": scene.stability_limit,
             "chosen": scene.auto_timestep, "grains": scene.grains}
