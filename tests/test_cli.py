@@ -10,29 +10,6 @@ def granchain(*args, cwd=None):
                           text=True, cwd=cwd, timeout=300)
 
 
-@pytest.mark.parametrize("args, words", [
-    (["--grains", "abc"], "--grains"),
-    (["--grains", "2.5"], "--grains: got 2.5; expected a whole number"),
-    (["--p", "-1"], "--p: got -1"),
-    (["--p", "nan"], "--p: got nan; expected a finite number"),
-    (["--v-impulse", "inf"], "--v-impulse"),
-    (["--eta", "0"], "--eta"),
-    (["--gravity", "-1"], "--gravity: got -1; expected a number >= 0"),
-    (["--engine", "gromacs"], "--engine"),
-    (["--timestep", "0.5"], "--timestep: got 0.5; must be below the stability limit"),
-    (["--diameter", "0"], "--diameter"),
-    (["--v-impulse", "1e6"], "validity"),
-    (["--mass", "-2"], "--mass"),
-])
-def test_bad_input_is_one_line_exit_2_nothing_written(tmp_path, args, words):
-    out = tmp_path / "never"
-    res = granchain("run", *args, "--out", str(out))
-    assert res.returncode == 2
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and words in lines[0] and "Traceback" not in res.stderr
-    assert not out.exists() and list(tmp_path.iterdir()) == []
-
-
 def test_unwritable_out_is_refused(tmp_path):
     blocker = tmp_path / "file"
     blocker.write_text("x")

@@ -10,7 +10,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
+import re
 import sys
+from pathlib import Path
 
 from .errors import CrossCheckError, EngineError, InputError
 from .scene import ENGINES, PAIRS, TABLE_SPACINGS, TABLE_STYLES, Scene
@@ -19,6 +22,11 @@ DEFAULT_OUT = "granchain-run"
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # a value such as -1e3, -inf or -nan is a value, not an unknown option
+        self._negative_number_matcher = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
     def error(self, message):   # one line, no usage dump
         self.exit(2, f"granchain: {message}\n")
 
@@ -31,9 +39,12 @@ def _number(text: str):
     except ValueError:
         pass
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if math.isinf(value) and "inf" not in text.lower():
+        raise argparse.ArgumentTypeError(f"expected a number of magnitude below 1.8e308, got {text!r}")
+    return value
 
 
 OPTIONS = {   # scene field -> help
@@ -297,6 +308,28 @@ def _write_deck(scene: Scene, out) -> int:
     return 0
 
 
+def _check_reproduce(args) -> None:
+    """Refuse what would stop ``reproduce`` part-way: a chain length that some
+    scene of the plan cannot take, a deck folder that cannot be replaced."""
+    from . import paper, store
+    args.out = args.out or ("results/paper-quick" if args.quick else "results/paper")
+    if args.grains is not None:
+        try:
+            Scene(grains=args.grains)   # refused here if it is no chain length
+            paper.plan_for(args.quick, args.grains).scenes()
+        except InputError as exc:
+            if exc.option == "grains":
+                raise InputError("--grains", exc.value, exc.allowed) from None
+            raise InputError("--grains", args.grains,
+                             f"a scene of the paper's plan refuses it ({exc})") from None
+    if not args.quick and paper.plan_for(False, args.grains) == paper.FULL:
+        for name in paper.CANONICAL_DECKS:
+            try:
+                store.check_writable(Path(args.decks) / name, replace=True, create=False)
+            except InputError as exc:
+                raise InputError("--decks", args.decks, f"{exc.value}: {exc.allowed}") from None
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -325,19 +358,16 @@ def main(argv=None) -> int:
                 if unknown:
                     raise InputError("--scenes", unknown[0], f"expected some of {', '.join(table)}")
         elif args.command == "reproduce":
-            args.out = args.out or ("results/paper-quick" if args.quick else "results/paper")
-            if args.grains is not None:
-                try:
-                    Scene(grains=args.grains)   # refused here if it is no chain length
-                except InputError as exc:
-                    raise InputError("--grains", exc.value, exc.allowed) from None
+            _check_reproduce(args)
         elif args.command == "sweep":
             scenes = sweep_from_args(args)
         elif args.command in ("run", "deck"):
             scene = scene_from_args(args)
-        from . import pipeline, store
-        out = store.check_writable(args.out,
-                                   replace=args.command in ("run", "deck", "bench", "stress"))
+        from . import pipeline, store, sweep
+        out = store.check_writable(
+            args.out, replace=args.command in ("run", "deck", "bench", "stress"),
+            index=sweep.INDEX_JSON if args.command in ("sweep", "reproduce") else None,
+            create=False)
     except InputError as exc:
         print(f"granchain: {exc}", file=sys.stderr)
         return 2

@@ -4,7 +4,10 @@ MDAnalysis stores positions and velocities as float32, which would round a
 signal of ~1e-5 on coordinates of ~1e5 to nothing. So the columns that matter
 (``vz``, ``c_disp[3]``) are read as ``additional_columns``, which stay float64;
 the deck writes them with 17 significant digits. Frames are checked for their
-atom count and sorted by atom id.
+atom count and atom ids, sorted by atom id, and every value must be finite: a
+dump that is empty, truncated or garbled raises :class:`EngineError` naming the
+file, and one holding NaN or inf (LAMMPS writes them only once the dynamics has
+blown up) raises :class:`StabilityError`.
 """
 
 from __future__ import annotations
@@ -14,12 +17,19 @@ from pathlib import Path
 
 import numpy as np
 
-from . import deck
-from .errors import EngineError
+from . import deck, guard
+from .errors import EngineError, StabilityError
 from .trajectory import Trajectory
 
 VELOCITY = "vz"
 DISPLACEMENT = "c_disp[3]"
+ID = "id"
+
+
+def _why(exc: BaseException) -> str:
+    """An exception's text on one short line."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 160 else text[:157] + "..."
 
 
 def _universe(path: Path, columns: list[str]):
@@ -30,29 +40,48 @@ def _universe(path: Path, columns: list[str]):
             return mda.Universe(str(path), format="LAMMPSDUMP", topology_format="LAMMPSDUMP",
                                 additional_columns=columns, dt=1.0)
         except Exception as exc:
-            raise EngineError(f"cannot read dump {path.name}: {exc}") from exc
+            raise EngineError(f"cannot read dump {path.name}: {_why(exc)}") from exc
 
 
-def read_columns(path: Path, columns: list[str], atoms: int) -> tuple[np.ndarray, dict]:
-    """Steps (F,) and each column as (F, atoms) float64, atoms in id order."""
+def read_columns(path: Path, columns: list[str], ids, scene) -> tuple[np.ndarray, dict]:
+    """Steps (F,) and each column as (F, atoms) float64, atoms in id order; every
+    frame must hold exactly the atom ids ``ids``, and every value be finite (else
+    the run of ``scene`` blew up)."""
     path = Path(path)
+    ids = np.asarray(ids, dtype=np.int64)
+    atoms = len(ids)
     if not path.exists():
         raise EngineError(f"dump {path.name} was not written")
-    u = _universe(path, columns)
+    if path.stat().st_size == 0:
+        raise EngineError(f"dump {path.name} is empty")
+    u = _universe(path, [ID, *columns])
     if u.atoms.n_atoms != atoms:
         raise EngineError(f"dump {path.name} has {u.atoms.n_atoms} atoms per frame, expected {atoms}")
     steps = []
     data = {c: [] for c in columns}
     try:
-        for ts in u.trajectory:
-            steps.append(int(ts.data["step"]))
-            for c in columns:
-                if c not in ts.data or len(ts.data[c]) != atoms:
-                    raise EngineError(f"dump {path.name}: frame at step {steps[-1]} lacks {c}")
-                data[c].append(np.asarray(ts.data[c], dtype=np.float64))
-    except (ValueError, IndexError, EOFError) as exc:
-        raise EngineError(f"dump {path.name} is truncated or corrupt: {exc}") from exc
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")   # a frame lacking a column is refused below
+            for ts in u.trajectory:
+                steps.append(int(ts.data["step"]))
+                for c in [ID, *columns]:
+                    if c not in ts.data or len(ts.data[c]) != atoms:
+                        raise EngineError(f"dump {path.name}: frame at step {steps[-1]} lacks {c}")
+                if not np.array_equal(ts.data[ID], ids):
+                    raise EngineError(f"dump {path.name}: frame at step {steps[-1]} holds other "
+                                      "atoms than the scene's; the dump is corrupt")
+                for c in columns:
+                    data[c].append(np.asarray(ts.data[c], dtype=np.float64))
+    except (ValueError, IndexError, EOFError, OSError) as exc:
+        raise EngineError(f"dump {path.name} is truncated or corrupt: {_why(exc)}") from exc
     arrays = {c: np.array(v).reshape(len(steps), atoms) for c, v in data.items()}
+    for c, values in arrays.items():
+        bad = ~np.isfinite(values)
+        if bad.any():
+            frame, atom = (int(i[0]) for i in np.nonzero(bad))
+            raise StabilityError("LAMMPS", f"{path.name} holds {c} = {values[frame, atom]} for "
+                                 f"atom {ids[atom]}, not a finite number", int(steps[frame]),
+                                 guard.suggested_timestep(scene, scene.dt))
     return np.array(steps, dtype=np.int64), arrays
 
 
@@ -65,13 +94,20 @@ def expected_probe_steps(scene, k: int) -> np.ndarray:
     return np.arange(first, ends[k] + 1, every, dtype=np.int64)
 
 
+def _span(steps) -> str:
+    if len(steps) == 0:
+        return "no frames"
+    return f"{len(steps)} frame{'s' * (len(steps) > 1)} (steps {steps[0]} to {steps[-1]})"
+
+
 def read_probe_segment(folder: Path, scene, k: int):
     """Segment k's probe dump: (steps, velocity (T, P), displacement (T, P))."""
     steps, cols = read_columns(Path(folder) / deck.PROBE_DUMP.format(k=k),
-                               [VELOCITY, DISPLACEMENT], len(scene.probe_grains))
-    if not np.array_equal(steps, expected_probe_steps(scene, k)):
-        raise EngineError(f"{deck.PROBE_DUMP.format(k=k)} holds steps {steps[:1]}..{steps[-1:]} "
-                          f"({len(steps)} frames), not the scene's; the run is incomplete")
+                               [VELOCITY, DISPLACEMENT], scene.probe_grains, scene)
+    want = expected_probe_steps(scene, k)
+    if not np.array_equal(steps, want):
+        raise EngineError(f"dump {deck.PROBE_DUMP.format(k=k)} holds {_span(steps)}, expected "
+                          f"{_span(want)}; it is truncated or the run is incomplete")
     return steps, cols[VELOCITY], cols[DISPLACEMENT]
 
 
@@ -81,10 +117,10 @@ def read_snapshot_segment(folder: Path, scene, k: int):
     if not want:
         return np.zeros(0, dtype=np.int64), np.zeros((0, scene.grains))
     steps, cols = read_columns(Path(folder) / deck.SNAPSHOT_DUMP.format(k=k), [VELOCITY],
-                               scene.grains)
+                               np.arange(1, scene.grains + 1), scene)
     if list(steps) != want:
-        raise EngineError(f"{deck.SNAPSHOT_DUMP.format(k=k)} holds {len(steps)} snapshots, "
-                          f"expected {len(want)}; the run is incomplete")
+        raise EngineError(f"dump {deck.SNAPSHOT_DUMP.format(k=k)} holds {_span(steps)}, expected "
+                          f"{_span(want)}; it is truncated or the run is incomplete")
     return steps, cols[VELOCITY]
 
 

@@ -74,6 +74,12 @@ QUICK = Plan("quick", grains=1000)
 CANONICAL_DECKS = {"weak": 1e-3, "intermediate": 1.0, "strong": 1e3}   # p = 3/2, Fig. 1
 
 
+def plan_for(quick: bool = False, grains: int | None = None) -> Plan:
+    """The plan ``reproduce`` runs; ``grains`` replaces its chain length."""
+    plan = QUICK if quick else FULL
+    return plan if grains is None else dataclasses.replace(plan, grains=int(grains))
+
+
 # -- reading the stored scenes --------------------------------------------------
 
 @dataclasses.dataclass
@@ -439,9 +445,7 @@ def reproduce(out, quick: bool = False, jobs: int | None = None, decks: Path | N
     """Run the plan's scenes (reusing stored ones) and write every figure and table;
     ``grains`` replaces the plan's chain length."""
     t0 = time.perf_counter()
-    plan = QUICK if quick else FULL
-    if grains is not None:
-        plan = dataclasses.replace(plan, grains=int(grains))
+    plan = plan_for(quick, grains)
     out = store.check_writable(out)
     scenes = plan.scenes()
     result = sweep.run(scenes, out, jobs=jobs, quiet=quiet)

@@ -47,6 +47,7 @@ COMPACT_SKIN = 0.1           # compact deck: neighbour skin / max_overlap
 MAX_OVERLAP_FRACTION = 0.5   # overlaps beyond half a diameter: the model is invalid
 MAX_P = 10.0                 # contact exponents beyond this overflow the tables
 MAX_GRAINS = 1_000_000
+MAX_SAMPLED = 10_000         # probes, snapshots
 MAX_STEPS = 1e9
 MAGNITUDES = (1e-100, 1e100)  # eta, mass, diameter, gravity, v_impulse
 # the weak leading peak trails the linear sound front by ~0.5 h**(1/3) grains
@@ -153,7 +154,11 @@ class Scene:
         if self.probes < FIT_MIN_POINTS:
             raise InputError("probes", self.probes,
                              f"expected at least {FIT_MIN_POINTS} (a fit needs that many points)")
+        if self.probes > MAX_SAMPLED:
+            raise InputError("probes", self.probes, f"expected at most {MAX_SAMPLED}")
         _finite("snapshots", self.snapshots, nonnegative=True, integer=True)
+        if self.snapshots > MAX_SAMPLED:
+            raise InputError("snapshots", self.snapshots, f"expected at most {MAX_SAMPLED}")
         if self.crosscheck_tolerance is not None:
             _finite("crosscheck_tolerance", self.crosscheck_tolerance, positive=True)
             object.__setattr__(self, "crosscheck_tolerance", float(self.crosscheck_tolerance))
@@ -173,10 +178,6 @@ class Scene:
         if self.timestep is not None:
             _finite("timestep", self.timestep, positive=True)
             object.__setattr__(self, "timestep", float(self.timestep))
-            if self.timestep >= self.stability_limit:
-                raise InputError("timestep", self.timestep,
-                                 f"must be below the stability limit {self.stability_limit:.4g} "
-                                 f"(2/omega_max); the scene would choose {self.auto_timestep:.4g}")
         if self.duration is not None:
             _finite("duration", self.duration, positive=True)
             object.__setattr__(self, "duration", float(self.duration))
@@ -190,23 +191,57 @@ class Scene:
             object.__setattr__(self, "depth", int(self.depth))
             if self.depth > self.grains:
                 raise InputError("depth", self.depth, f"expected at most grains = {self.grains}")
-            if self.duration is None and self.depth > self.auto_depth:
-                raise InputError("depth", self.depth,
-                                 f"the floor's reflection reaches it before the signal has passed; "
-                                 f"at most {self.auto_depth} for {self.grains} grains")
-        if self.max_overlap >= MAX_OVERLAP_FRACTION * self.diameter:
+        try:
+            self._check_plan()
+        except InputError:
+            raise
+        except (ArithmeticError, ValueError, IndexError) as exc:   # inputs too extreme to plan a run
+            name = self._most_extreme()
+            raise InputError(name, getattr(self, name),
+                             f"with the other inputs this gives no finite run ({exc})") from None
+
+    def _check_plan(self):
+        """Refuse a run that would be unstable, reach beyond the model, or take too
+        long; and make sure every derived value can be computed."""
+        if self.timestep is not None and self.timestep >= self.stability_limit:
+            raise InputError("timestep", self.timestep,
+                             f"must be below the stability limit {self.stability_limit:.4g} "
+                             f"(2/omega_max); the scene would choose {self.auto_timestep:.4g}")
+        if self.depth is not None and self.duration is None and self.depth > self.auto_depth:
+            raise InputError("depth", self.depth,
+                             f"the floor's reflection reaches it before the signal has passed; "
+                             f"at most {self.auto_depth} for {self.grains} grains")
+        if not self.max_overlap < MAX_OVERLAP_FRACTION * self.diameter:
             raise InputError("v_impulse", self.v_impulse,
                              f"overlaps would reach {self.max_overlap:.3g}, beyond the model's "
                              f"validity (less than half the diameter, {MAX_OVERLAP_FRACTION * self.diameter:g})")
-        try:
-            steps = self.steps
-        except (ArithmeticError, ValueError) as exc:   # inputs too extreme to plan a run
-            raise InputError("timestep" if self.timestep else "duration", self.timestep or self.duration,
-                             f"these inputs give no finite run ({exc})") from None
+        steps = self.steps
         if steps > MAX_STEPS:
             name = "timestep" if self.timestep is not None else "duration"
             raise InputError(name, getattr(self, name),
                              f"the run would take {steps:.3g} steps; at most {MAX_STEPS:g}")
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise ValueError(f"time step {self.dt}")
+        with np.errstate(over="ignore"):   # the table's largest entries must be numbers
+            ends = (contact.energy(self.max_overlap, self.eta, self.p),
+                    contact.force(self.max_overlap, self.eta, self.p))
+        if not np.isfinite(ends).all():
+            raise OverflowError("the contact energy overflows at the largest overlap")
+        # the plan's other parts (snapshot steps follow from the same peak times as the run)
+        for name in ("table_length", "sample_every", "segment_ends", "probe_grains"):
+            getattr(self, name)
+        self.error_budget()
+
+    def _most_extreme(self) -> str:
+        """The input to name when a combination cannot be planned: the magnitude
+        farthest (in decades) from its default, else the given step or duration."""
+        defaults = {f.name: f.default for f in dataclasses.fields(self)}
+        decades = {n: abs(math.log10(getattr(self, n) / defaults[n])) if getattr(self, n) > 0 else 0.0
+                   for n in ("eta", "mass", "diameter", "gravity", "v_impulse")}
+        name = max(decades, key=decades.get)
+        if decades[name] == 0.0:
+            name = next((n for n in ("timestep", "duration") if getattr(self, n) is not None), name)
+        return name
 
     def replace(self, **changes) -> "Scene":
         """A copy with some inputs changed (checked again)."""

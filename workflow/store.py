@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import contextlib
 import csv
+import errno
+import fcntl
+import glob
 import io
 import json
 import math
@@ -91,19 +94,37 @@ def replaceable(folder: Path) -> bool:
         return False
 
 
-def check_writable(out: Path, replace: bool = False) -> Path:
+def check_writable(out: Path, replace: bool = False, index: str | None = None,
+                   create: bool = True) -> Path:
     """Resolve ``out`` and make sure its parent can hold it; refuse otherwise.
     With ``replace``, ``out`` will be replaced whole: refuse a folder granchain
-    did not write (it would be deleted)."""
+    did not write (it would be deleted). With ``index`` (a sweep's index file),
+    files are added to ``out``: refuse a folder that holds files but neither
+    that index nor a ``scenes`` folder (its files could be overwritten).
+    ``create`` makes the parent folder; without it nothing is written, and the
+    nearest existing folder above ``out`` must be writable."""
+    if not str(out).strip():
+        raise InputError("--out", str(out), "expected a folder name")
     out = Path(out).expanduser().resolve()
+    if out.parent == out:
+        raise InputError("--out", str(out), "expected a folder below the file system's root")
     if out.exists() and not out.is_dir():
         raise InputError("--out", str(out), "expected a folder, and this is a file")
     if replace and not replaceable(out):
         raise InputError("--out", str(out), "exists and holds files granchain did not write; "
                                              "choose a new or empty folder")
+    if (index is not None and out.is_dir() and any(out.iterdir())
+            and not (out / index).exists() and not (out / "scenes").is_dir()):
+        raise InputError("--out", str(out), "holds files granchain did not write and is no "
+                                             "sweep folder; choose a new or empty folder")
     parent = out.parent
     try:
-        parent.mkdir(parents=True, exist_ok=True)
+        if create:
+            parent.mkdir(parents=True, exist_ok=True)
+        else:
+            parent = next(p for p in (parent, *parent.parents) if p.exists())
+            if not parent.is_dir():
+                raise NotADirectoryError(errno.ENOTDIR, os.strerror(errno.ENOTDIR), str(parent))
     except OSError as exc:
         raise InputError("--out", str(out), f"cannot create its parent folder ({exc.strerror})")
     if not os.access(parent, os.W_OK | os.X_OK):
@@ -111,15 +132,42 @@ def check_writable(out: Path, replace: bool = False) -> Path:
     return out
 
 
+LOCK = ".staging.lock"    # in a staging folder, locked while its process builds it
+
+
+def _clear_stale(out: Path) -> None:
+    """Remove the staging folders beside ``out`` that a killed process left: the
+    lock of a folder whose process is gone is free (the system releases it)."""
+    for old in out.parent.glob(f".{glob.escape(out.name)}.partial-*"):
+        try:
+            fd = os.open(old / LOCK, os.O_RDWR)
+        except OSError:
+            continue           # no lock yet: a staging folder being set up
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            continue           # held: a run in progress
+        finally:
+            os.close(fd)
+        shutil.rmtree(old, ignore_errors=True)
+
+
 @contextlib.contextmanager
 def staging(out: Path):
-    """A fresh hidden folder beside ``out``; removed if the block fails."""
+    """A fresh hidden folder beside ``out``; removed if the block fails, and by
+    a later staging of ``out`` if its process is killed."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    _clear_stale(out)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    lock = os.open(tmp / LOCK, os.O_CREAT | os.O_RDWR, 0o600)
     try:
+        fcntl.flock(lock, fcntl.LOCK_EX)
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
+    finally:
+        os.close(lock)
 
 
 def publish(tmp: Path, out: Path) -> None:
@@ -128,6 +176,7 @@ def publish(tmp: Path, out: Path) -> None:
     if not replaceable(out):
         raise InputError("--out", str(out), "exists and holds files granchain did not write")
     (tmp / MARKER).write_text("written by granchain; replaced whole by the next run\n")
+    (tmp / LOCK).unlink(missing_ok=True)
     old = None
     if out.exists():
         old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))

@@ -212,7 +212,7 @@ def _write_index(out: Path, scenes, keys, entries):
 def run(scenes: list[Scene], out, jobs: int | None = None, quiet: bool = False,
         stream=sys.stderr) -> SweepResult:
     """Run every scene not yet stored under ``out``; ``jobs`` workers (all cores by default)."""
-    out = store.check_writable(out)
+    out = store.check_writable(out, index=INDEX_JSON)
     (out / "scenes").mkdir(parents=True, exist_ok=True)
     for stale in (out / "scenes").glob(".*"):   # staging left by a killed sweep (one per folder)
         shutil.rmtree(stale, ignore_errors=True)
