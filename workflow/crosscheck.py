@@ -2,14 +2,27 @@
 
 The figure of merit at a probe is ``max_t |v_L - v_R| / max_t |v_R|``. Only
 probes the signal reached (their record reaches ``REACH_FRACTION * v_impulse``)
-count toward the verdict, which allows ``tolerance * max|v_R| + NOISE_FLOOR``:
-LAMMPS's own velocity noise, measured at 3e-11 on a quiet 1000-grain chain,
-sets a floor that a relative figure alone would hide for impulses below ~1e-5.
-A quiet chain (v_i = 0) is judged by the absolute difference against
-``QUIET_TOLERANCE``.
+count toward the verdict, which allows ``tolerance * max|v_R| + noise_floor``.
+
+The floor is LAMMPS's own velocity noise, absolute: it does not shrink with
+the impulse, so for weak impulses it outgrows any relative figure. On a quiet
+1000-grain chain it is 3e-11 (``NOISE_FLOOR``, the default, allows three
+times that). On a moving chain every position update is rounded to an ulp of
+the largest coordinate ``Z``; those errors add up like a random walk over the
+steps, and a position error ``dx`` moves a velocity by ``omega dx``: the noise
+grows as ``omega ulp(Z) sqrt(steps)``, independent of the impulse
+(``rounding_floor(scene)``, the floor to use for a scene's run).
+
+Each verdict records ``resolution``: the floor over the smallest reached
+probe's ``max|v_R|``, the smallest relative difference the check can resolve
+there. Below ~1e-5 of an impulse that figure, not the tolerance, is the
+precision the cross-check vouches for. A quiet chain (v_i = 0) is judged by
+the absolute difference against ``QUIET_TOLERANCE``.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -18,9 +31,24 @@ from .trajectory import Trajectory
 
 QUIET_TOLERANCE = 5e-7   # absolute velocity, as for a chain that must stay at rest
 NOISE_FLOOR = 1e-10      # absolute velocity: three times LAMMPS's measured rounding noise
+# max|v_L - v_R| over omega * ulp(Z) * sqrt(steps), measured on 14 moving chains
+# (300 to 1e5 grains, Z from 21 to 3e5, p 1 to 3, v_i 1e-6 to 1e-3, 2e3 to 2e5
+# steps): 0.33 to 0.80; the floor allows 2.5 times the largest
+ROUNDING_GAIN = 2.0
 
 
-def compare(lammps: Trajectory, ref: Trajectory, v_impulse: float, tolerance: float) -> dict:
+def rounding_floor(scene) -> float:
+    """Bound on LAMMPS's absolute velocity noise in ``scene``'s run:
+    ``ROUNDING_GAIN * omega * ulp(Z) * sqrt(steps)``, with ``omega`` the
+    stiffest contact the signal crosses (``scene.signal_omega``) and ``Z`` the
+    largest coordinate of the deck; never below ``NOISE_FLOOR``."""
+    z = float(np.max(np.abs(scene.static_positions)))
+    noise = ROUNDING_GAIN * scene.signal_omega * float(np.spacing(z)) * math.sqrt(scene.steps)
+    return max(NOISE_FLOOR, noise)
+
+
+def compare(lammps: Trajectory, ref: Trajectory, v_impulse: float, tolerance: float,
+            noise_floor: float = NOISE_FLOOR) -> dict:
     if lammps.velocity.shape != ref.velocity.shape or not np.allclose(lammps.time, ref.time):
         return {"status": "failed", "reason": "LAMMPS and reference sampled different times",
                 "max_rel_velocity_diff": None, "tolerance": tolerance}
@@ -37,9 +65,10 @@ def compare(lammps: Trajectory, ref: Trajectory, v_impulse: float, tolerance: fl
             and lammps.snapshot_velocity.size else None)
     if reached.any():
         worst = float(np.max(rel[reached]))
-        ok = bool(np.all(dv[reached] <= tolerance * vmax[reached] + NOISE_FLOOR))
+        ok = bool(np.all(dv[reached] <= tolerance * vmax[reached] + noise_floor))
         verdict = {"max_rel_velocity_diff": worst, "tolerance": tolerance,
-                   "noise_floor": NOISE_FLOOR,
+                   "noise_floor": noise_floor,
+                   "resolution": noise_floor / float(np.min(vmax[reached])),
                    "worst_grain": int(lammps.grain[reached][np.argmax(rel[reached])])}
     else:
         worst_abs = float(dv.max())

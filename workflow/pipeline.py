@@ -224,7 +224,7 @@ def _analyse(scene: Scene, tmp: Path, ref, reader, progress):
                                                                        scene.v_impulse))
     if reader is not None:
         check = crosscheck.compare(traj, ref.trajectory, scene.v_impulse,
-                                   scene.check_tolerance)
+                                   scene.check_tolerance, crosscheck.rounding_floor(scene))
     else:
         check = {"status": "not run", "max_rel_velocity_diff": None,
                  "reason": "engine is the reference integrator"}
@@ -310,7 +310,8 @@ def run_scene(scene: Scene, out, progress=lambda msg: None, keep_dumps: bool = T
                           {k: f[k] for k in ("exponent", "stderr", "systematic", "fit_range")})
                       for q, f in fitted.items()},
         "theory_weak": th,
-        "crosscheck": {k: check.get(k) for k in ("status", "max_rel_velocity_diff", "tolerance")},
+        "crosscheck": {k: check.get(k) for k in ("status", "max_rel_velocity_diff", "tolerance",
+                                                 "resolution")},
         "timings": timings,
         "files": files,
     }
