@@ -218,5 +218,5 @@ def energy_drift(drift):
         ax.set_ylabel("|E - E(0)| / impulse energy")
         ax.set_title(f"{name}: p = {first['p']:g}, v_i = {first['v_impulse']:g}, "
                      f"{first['grains']} grains, dt = {first['timestep']:.3g}", fontsize="medium")
-        ax.legend(fontsize="x-small", frameon=False, loc="lower right")
+        ax.legend(fontsize="x-small", framealpha=0.8, loc="best")
     return axes

@@ -427,6 +427,15 @@ def readme(summary: dict) -> str:
                      f"{'everywhere' if e['chosen_stable_everywhere'] else 'NOT everywhere'} |")
     lines += [
         "",
+        "The estimate is the linear chain's limit at the stiffest overlap the scene can reach. Where",
+        "the largest stable step falls below it (p near 1, where the stiffness hardly varies along",
+        "the chain) the energy criterion binds before the blow-up: the impulse excites every mode,",
+        "and Verlet's energy error in a mode grows without bound as omega dt approaches 2 (on the",
+        "linear chain, p = 1, the test suite measures 0.67 to 0.69 of the exact limit). Where it",
+        "lies above (stronger impulses, larger p) the overlap bound behind the estimate is not",
+        "reached. Gear-3, not symplectic, is stable to a smaller step; Yoshida-4 to nearly",
+        "Verlet's step, which is three of its force evaluations.",
+        "",
         f"The chosen step is inside the stable region, with margin >= {d['margin_required']:g}, "
         f"everywhere on the map: **{'yes' if summary['chosen_step_inside'] else 'no'}**.",
         "",
