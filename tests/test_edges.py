@@ -25,25 +25,16 @@ from workflow.errors import InputError
 from workflow.scene import MAX_OVERLAP_FRACTION, Scene
 
 
-def run(scene: Scene, out, scene_floor: bool = False):
+def run(scene: Scene, out):
     """``pipeline.run_scene``; returns (result, LAMMPS trajectory, reference
-    trajectory), the two as the cross-check compared them.
-
-    ``scene_floor``: judge the cross-check at ``crosscheck.rounding_floor(scene)``,
-    LAMMPS's rounding noise for this chain, instead of the fixed
-    ``NOISE_FLOOR``. run_scene does not pass a floor yet, and on long chains or
-    at the weakest impulses the noise exceeds the fixed one (1.5e-10 at 1000
-    grains, 1e-7 at 1e5). Where run_scene passes the scene's floor itself this
-    changes nothing (the larger of the two is used).
-    """
+    trajectory), the two as the cross-check compared them (at the scene's
+    rounding floor, ``crosscheck.rounding_floor``, which run_scene passes)."""
     seen = {}
     original = crosscheck.compare
 
-    def compare(lammps, ref, v_impulse, tolerance, noise_floor=crosscheck.NOISE_FLOOR):
-        if scene_floor:
-            noise_floor = max(noise_floor, crosscheck.rounding_floor(scene))
+    def compare(lammps, ref, *args, **kwargs):
         seen["lammps"], seen["ref"] = lammps, ref
-        return original(lammps, ref, v_impulse, tolerance, noise_floor)
+        return original(lammps, ref, *args, **kwargs)
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(crosscheck, "compare", compare)
@@ -290,7 +281,7 @@ def weakest(tmp_path_factory):
     runs = {}
     for v in (1e-6, 1e-3):
         s = Scene(grains=1000, v_impulse=v)
-        runs[v] = (s, *run(s, folder / f"v{v:g}", scene_floor=True))
+        runs[v] = (s, *run(s, folder / f"v{v:g}"))
     return runs
 
 
@@ -532,7 +523,7 @@ def test_hundred_thousand_grains(tmp_path):
     on disk); the deck is 14 MB (a 181k-knot table) and builds in 0.5 s.
     """
     s = Scene(grains=100_000, depth=100, duration=1.0, snapshots=4)
-    res, lmp, ref = run(s, tmp_path / "big", scene_floor=True)
+    res, lmp, ref = run(s, tmp_path / "big")
     cc = res.summary["crosscheck"]
     assert cc["status"] == "passed"
     scene_json = json.loads((res.out / "scene.json").read_text())

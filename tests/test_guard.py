@@ -12,10 +12,8 @@ from workflow.scene import Scene
 
 
 def _start(scene):
-    psi = reference.initial_displacement(scene)
-    v = np.zeros(scene.grains)
-    v[0] = scene.v_impulse
-    return psi, v
+    psi, v = reference.initial_state([scene])
+    return psi[0], v[0]
 
 
 def test_each_cause_is_named():

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import re
 import sys
@@ -262,18 +261,27 @@ def _reproduce(out, args) -> int:
         f"{res['cached']} reused, {res['failed']} failed; {res['wall_s'] / 60:.1f} min)"))
 
 
-def _bench(out, args) -> int:
-    from . import bench
+def _published(job, out):
+    """Run a job that publishes ``out`` whole at its end: (its result, None), or
+    (None, exit status) after one line on stderr when an engine fails (1) or
+    the user interrupts it (130)."""
     try:
-        summary = bench.run(out, smoke=args.smoke, repeats=args.repeats, scenes=args.scenes,
-                            with_mpi=args.mpi, verbose=args.verbose,
-                            progress=lambda m: print(m, flush=True))
+        return job(), None
     except EngineError as exc:
         print(f"granchain: {exc}", file=sys.stderr)
-        return 1
+        return None, 1
     except KeyboardInterrupt:
         print(f"granchain: interrupted; {out} is untouched", file=sys.stderr)
-        return 130
+        return None, 130
+
+
+def _bench(out, args) -> int:
+    from . import bench
+    summary, code = _published(lambda: bench.run(
+        out, smoke=args.smoke, repeats=args.repeats, scenes=args.scenes, with_mpi=args.mpi,
+        verbose=args.verbose, progress=lambda m: print(m, flush=True)), out)
+    if summary is None:
+        return code
     held = all(b["holds"] for b in summary["budget_check"].values())
     print(f"{out / 'summary.json'}: {len(summary['work_precision'])} points, tailored against "
           f"naive {summary['tailored_vs_naive_speedup']:.1f}x, reference against LAMMPS "
@@ -285,15 +293,11 @@ def _bench(out, args) -> int:
 def _stress(out, args) -> int:
     from . import stability
     progress = (lambda m: None) if args.quiet else (lambda m: print(f"granchain: {m}", file=sys.stderr))
-    try:
-        summary = stability.run(out, smoke=args.smoke, engines=args.engines,
-                                drift_steps=args.drift_steps, progress=progress)
-    except EngineError as exc:
-        print(f"granchain: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print(f"granchain: interrupted; {out} is untouched", file=sys.stderr)
-        return 130
+    summary, code = _published(lambda: stability.run(
+        out, smoke=args.smoke, engines=args.engines, drift_steps=args.drift_steps,
+        progress=progress), out)
+    if summary is None:
+        return code
     print(stability.report(summary, out))
     return 0 if summary["chosen_step_inside"] else 1
 

@@ -100,7 +100,7 @@ def table_text(scene: Scene, style: Style = TAILORED) -> str:
     fphi = -eta if p == 1.0 else 0.0
     header = f"N {len(r)} {spacing} {fmt(rlo)} {fmt(d0)} FPRIME {fmt(fplo)} {fmt(fphi)}"
     lines = [
-        f"# granchain contact table: F = eta*(D0-r)^p, E = eta*(D0-r)^(p+1)/(p+1)",
+        "# granchain contact table: F = eta*(D0-r)^p, E = eta*(D0-r)^(p+1)/(p+1)",
         f"# eta = {fmt(eta)}, p = {fmt(p)}, D0 = {fmt(d0)}",
         "",
         TABLE_KEYWORD,

@@ -45,10 +45,15 @@ def contact_excess_energy(delta0, d, eta: float, p: float) -> np.ndarray:
     return out
 
 
+def overlap_changes(psi) -> np.ndarray:
+    """d_n = psi_n - psi_{n+1} of every contact, the floor's (psi_{N+1} = 0) last."""
+    psi = np.asarray(psi, float)
+    return np.concatenate([psi[..., :-1] - psi[..., 1:], psi[..., -1:]], axis=-1)
+
+
 def excess_energy(scene, psi, v) -> np.ndarray:
     """E - E_static of chains in displacement form: ``psi`` and ``v`` are (N,) or (B, N)."""
-    psi = np.asarray(psi, float)
-    d = np.concatenate([psi[..., :-1] - psi[..., 1:], psi[..., -1:]], axis=-1)   # floor: psi_{N+1} = 0
+    d = overlap_changes(psi)
     contact = contact_excess_energy(scene.static_overlaps, d, scene.eta, scene.p).sum(axis=-1)
     return 0.5 * scene.mass * np.sum(np.asarray(v, float) ** 2, axis=-1) + contact
 

@@ -48,20 +48,19 @@ class Guard:
         self.scale = energy.impulse_energy(scene)
         self.e0 = float(energy.excess_energy(scene, psi0, v0))
         self.worst = 0.0          # largest relative energy error seen
+        self.last = np.nan        # (E - E0) / impulse energy at the last check, signed
 
     def check(self, psi, v) -> str | None:
+        self.last = np.nan
         if not (np.isfinite(psi).all() and np.isfinite(v).all()):
             return "positions or velocities are no longer finite (NaN or inf)"
-        d = np.empty_like(psi)
-        np.subtract(psi[:-1], psi[1:], out=d[:-1])
-        d[-1] = psi[-1]
-        d += self.delta0
-        deepest = float(d.max())
+        deepest = float((self.delta0 + energy.overlap_changes(psi)).max())
         if deepest > self.scene.max_overlap:
             return (f"an overlap reached {deepest:.4g}, beyond the contact table's range "
                     f"(max overlap {self.scene.max_overlap:.4g})")
         if self.scale > 0.0:
-            error = abs(float(energy.excess_energy(self.scene, psi, v)) - self.e0) / self.scale
+            self.last = (float(energy.excess_energy(self.scene, psi, v)) - self.e0) / self.scale
+            error = abs(self.last)
             self.worst = max(self.worst, error)
             if error > ENERGY_THRESHOLD:
                 return (f"the total energy moved by {error:.3g} of the impulse's energy "

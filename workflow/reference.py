@@ -35,6 +35,7 @@ import time as _time
 import numpy as np
 
 from . import contact
+from .energy import overlap_changes
 from .guard import EVERY as GUARD_EVERY, Guard
 from .scene import Scene
 from .trajectory import Trajectory
@@ -205,9 +206,8 @@ WINDOW_EVERY = 64            # steps between window updates
 
 def initial_jerk(scene: Scene, psi, v) -> np.ndarray:
     """da/dt at t = 0: each contact's stiffness times its rate of compression."""
-    dpsi = np.append(psi[..., :-1] - psi[..., 1:], psi[..., -1:], axis=-1)
-    k = contact.stiffness(scene.static_overlaps + dpsi, scene.eta, scene.p)
-    rate = k * np.append(v[..., :-1] - v[..., 1:], v[..., -1:], axis=-1)
+    k = contact.stiffness(scene.static_overlaps + overlap_changes(psi), scene.eta, scene.p)
+    rate = k * overlap_changes(v)
     jerk = np.empty_like(psi)
     jerk[..., 0] = -rate[..., 0]
     jerk[..., 1:] = rate[..., :-1] - rate[..., 1:]
@@ -223,6 +223,28 @@ def window_sizes(scene: Scene, steps: int) -> np.ndarray:
     front = np.searchsorted(times, t)
     n = front + WINDOW_MARGIN
     return np.minimum(scene.grains, -(-n // 64) * 64)
+
+
+def initial_state(scenes) -> tuple[np.ndarray, np.ndarray]:
+    """psi and v at t = 0, one row per scene: the deck's equilibrium, grain 1 at
+    its impulse."""
+    psi = np.array([initial_displacement(s) for s in scenes])
+    v = np.zeros_like(psi)
+    v[:, 0] = [s.v_impulse for s in scenes]
+    return psi, v
+
+
+def start(scenes, scheme: str, dt: float):
+    """Everything a run of ``scenes`` (one chain) with ``scheme`` at ``dt`` starts
+    from: the force function, psi, v, a (rows of one array) and the stepper."""
+    accel = acceleration_function(scenes[0])
+    psi, v = initial_state(scenes)
+    a = accel(psi, np.empty_like(psi))
+    if scheme == "gear3":
+        stepper = Gear3(v, a, initial_jerk(scenes[0], psi, v), dt).step
+    else:
+        stepper = step_verlet if scheme == "verlet" else step_yoshida4
+    return accel, psi, v, a, stepper
 
 
 def _check_batch(scenes):
@@ -291,15 +313,7 @@ def run_batch(scenes, steps=None, scheme: str = "verlet",
     counts = [s.steps for s in scenes] if steps is None else [int(x) for x in steps]
     total = max(counts)
     dt = scene.dt
-    accel = acceleration_function(scene)
-    psi = np.array([initial_displacement(s) for s in scenes])
-    v = np.zeros((len(scenes), scene.grains))
-    v[:, 0] = [s.v_impulse for s in scenes]
-    a = accel(psi, np.empty_like(psi))
-    if scheme == "gear3":
-        stepper = Gear3(v, a, initial_jerk(scene, psi, v), dt).step
-    else:
-        stepper = step_verlet if scheme == "verlet" else step_yoshida4
+    accel, psi, v, a, stepper = start(scenes, scheme, dt)
     fastest = max(scenes, key=lambda s: s.v_impulse)
     sizes = window_sizes(fastest, total) if window and scene.gravity > 0 else None
     recorders = [_Recorder(s, c, psi[j], v[j]) for j, (s, c) in enumerate(zip(scenes, counts))]

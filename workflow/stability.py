@@ -21,12 +21,8 @@ the workflow's step, for every engine, on a weak and a strong scene.
 
 from __future__ import annotations
 
-import contextlib
-import csv
-import io
 import json
 import math
-import os
 import subprocess
 import sys
 import tempfile
@@ -87,26 +83,16 @@ def reference_trial(scene: Scene, dt: float, scheme: str, steps: int | None = No
     energy error, energy record [(step, relative error)])."""
     steps = trial_steps(scene, dt) if steps is None else steps
     every = record_every or CHECK_EVERY
-    accel = reference.acceleration_function(scene)
-    psi = reference.initial_displacement(scene)
-    v = np.zeros(scene.grains)
-    v[0] = scene.v_impulse
-    a = accel(psi, np.empty_like(psi))
-    watch = guard.Guard(scene, psi, v, engine=scheme, dt=dt)
-    if scheme == "gear3":
-        stepper = reference.Gear3(v, a, reference.initial_jerk(scene, psi, v), dt).step
-    else:
-        stepper = reference.step_verlet if scheme == "verlet" else reference.step_yoshida4
+    accel, psi, v, a, stepper = reference.start([scene], scheme, dt)
+    watch = guard.Guard(scene, psi[0], v[0], engine=scheme, dt=dt)
     record = []
-    scale = energy.impulse_energy(scene)
     with np.errstate(over="ignore", invalid="ignore"):
         for step in range(1, steps + 1):
             stepper(psi, v, a, accel, dt)
             if step % every == 0 or step == steps:
-                cause = watch.check(psi, v)
+                cause = watch.check(psi[0], v[0])
                 if record_every:
-                    e = float(energy.excess_energy(scene, psi, v))
-                    record.append((step, (e - watch.e0) / scale))
+                    record.append((step, watch.last))
                 if cause is not None:
                     return cause, step, watch.worst, record
     return None, steps, watch.worst, record
@@ -441,7 +427,7 @@ def readme(summary: dict) -> str:
         "",
         "## Energy over long runs",
         "",
-        f"The total energy (kinetic + contact + gravity's; for LAMMPS `compute ke`, `compute pe pair`",
+        "The total energy (kinetic + contact + gravity's; for LAMMPS `compute ke`, `compute pe pair`",
         f"and `fix addforce`'s energy) over {summary['drift_steps']:,} steps at the workflow's own step,",
         "relative to the impulse's energy (`drift.png`; the slope is a least-squares line through",
         "the record):",

@@ -5,8 +5,6 @@ Exponents are of power laws in depth ``h`` (grain index from the top):
 per unit time, in the scene's own units.
 """
 
-import math
-
 
 def weak_exponents(p: float) -> dict:
     """Weakly nonlinear exponents for contact exponent ``p``.
