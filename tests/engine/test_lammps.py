@@ -1,0 +1,129 @@
+"""The real engine on small chains."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from granchain import Scene, plan
+from granchain.engines import deck, dumps, lammps
+from granchain.errors import EngineError
+from granchain.jobs import run as pipeline
+
+pytestmark = pytest.mark.lammps
+
+
+def _lmp_executable():
+    exe = Path(sys.prefix) / "bin" / "lmp"
+    return str(exe) if exe.exists() else shutil.which("lmp")
+
+
+@pytest.mark.slow
+def test_quiet_chain_stays_at_rest(tmp_path):
+    s = Scene(grains=1000, v_impulse=0.0, duration=15.0)
+    pl = plan(s)
+    res = pipeline.run_scene(s, tmp_path / "quiet")
+    assert res.status == "ok", res.message
+    probes = np.load(tmp_path / "quiet" / "probes.npz")
+    steps, snaps = dumps.read_snapshots(tmp_path / "quiet", pl)
+    assert probes["time"][-1] == pytest.approx(15.0, abs=pl.dt * pl.budget.sample_every)
+    # a carelessly sized table rings at 1e-4 (see the digest); the bar is 5e-7
+    assert np.abs(probes["velocity"]).max() <= 5e-7
+    assert np.abs(snaps).max() <= 5e-7
+    assert res.summary()["exponents"] == {q: None for q in res.summary()["exponents"]}
+
+
+def test_weak_scene_matches_reference_and_files_are_complete(tmp_path):
+    s = Scene(grains=400)
+    res = pipeline.run_scene(s, tmp_path / "weak")
+    out = tmp_path / "weak"
+    assert res.status == "ok", res.message
+    assert res.summary()["crosscheck"]["max_rel_velocity_diff"] <= 1e-5
+    for name in pipeline.FILES.values():
+        assert (out / name).exists(), name
+    npz = np.load(out / "probes.npz")
+    assert set(npz.files) == {"time", "grain", "velocity", "displacement"}
+    assert npz["velocity"].shape == (len(npz["time"]), len(npz["grain"]))
+    scene = json.loads((out / "scene.json").read_text())
+    assert scene["inputs"]["grains"] == 400 and scene["versions"]["lammps"]
+    header = (out / "peaks.csv").read_text().splitlines()[0].split(",")
+    assert header[:8] == ["grain", "depth", "v_peak", "t_peak", "a_peak", "t_arrival",
+                          "rise_time", "speed"]
+    assert not list(tmp_path.glob(".weak.*"))       # no staging left behind
+
+
+def test_dumps_are_read_at_full_precision(tmp_path):
+    s = Scene(grains=100, duration=1.0)
+    pl = plan(s)
+    assert pipeline.run_scene(s, tmp_path / "r").status == "ok"
+    steps, v, d = dumps.read_probes(tmp_path / "r", pl)
+    lines = (tmp_path / "r" / deck.PROBE_DUMP.format(k=0)).read_text().splitlines()
+    k = lines.index("ITEM: ATOMS id x y z vz c_disp[3]")
+    # the first frame's second probe, as written with 17 digits: parsed back exactly
+    fields = lines[k + 2].split()
+    assert v[0, 1] == float(fields[4]) and d[0, 1] == float(fields[5])
+    last = len(steps) - 1
+    assert np.abs(v[last]).max() > 0 and v.dtype == np.float64
+    traj = dumps.read_run(tmp_path / "r", pl)
+    assert np.array_equal(traj.velocity, v) and traj.snapshot_velocity.shape[1] == pl.grains
+
+
+def test_deck_runs_unchanged_with_lmp(tmp_path):
+    pl = plan(Scene(grains=150, duration=2.0))
+    for name, text in deck.build(pl).items():
+        (tmp_path / name).write_text(text)
+    exe = _lmp_executable()
+    assert exe, "the lammps wheel ships an lmp executable"
+    subprocess.run([exe, "-in", deck.INPUT, "-nocite", "-screen", "none"], cwd=tmp_path,
+                   check=True, timeout=120)
+    dumped = sorted(tmp_path.glob("*.dump"))
+    assert len(dumped) > len(pl.schedule.segment_ends)   # probes and snapshots, per segment
+    standalone = {f.name: f.read_text() for f in dumped}
+    for f in dumped:
+        f.unlink()
+    lammps.run_deck(tmp_path, deck.INPUT)
+    assert {f.name: f.read_text() for f in sorted(tmp_path.glob("*.dump"))} == standalone
+
+
+def test_lammps_errors_carry_lammps_message(tmp_path):
+    # an impulse 300 times the one the table was sized for: overlaps leave the table
+    pl = plan(Scene(grains=50, duration=5.0))
+    files = deck.build(pl)
+    files[deck.INPUT] = files[deck.INPUT].replace("velocity        top set 0.0 0.0 0.001",
+                                                  "velocity        top set 0.0 0.0 0.3")
+    for name, text in files.items():
+        (tmp_path / name).write_text(text)
+    with pytest.raises(EngineError, match="Pair distance < table inner cutoff"):
+        lammps.run_deck(tmp_path, deck.INPUT)
+    assert (tmp_path / deck.LOG).exists()
+
+
+def test_failed_run_keeps_earlier_results(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    good = Scene(grains=50, duration=5.0)
+    assert pipeline.run_scene(good, out).status == "ok"
+    before = (out / "scene.json").read_text()
+    # the same deck with an impulse the table was not sized for: LAMMPS dies mid-run
+    build = deck.build
+
+    def overdriven(pl, style=deck.TAILORED, lay=None):
+        files = build(pl, style, lay)
+        files[deck.INPUT] = files[deck.INPUT].replace("top set 0.0 0.0 0.001", "top set 0.0 0.0 0.3")
+        return files
+    monkeypatch.setattr(deck, "build", overdriven)
+    rec = pipeline.run_scene(good, out)
+    assert rec.status == "unstable" and rec.failure["kind"] == "unstable"
+    assert rec.failure["engine"] == "LAMMPS" and "table inner cutoff" in rec.message
+    assert "try timestep=" in rec.message and "run is untouched" in rec.message
+    assert (out / "scene.json").read_text() == before
+    failed = tmp_path / "run.failed"
+    assert rec.out == failed
+    record = json.loads((failed / "scene.json").read_text())
+    assert record["status"] == "unstable" and record["failure"]["kind"] == "unstable"
+    assert "table inner cutoff" in (failed / deck.LOG).read_text()
+    assert not list(failed.glob("*.dump")) and not (failed / "probes.npz").exists()
+    assert not list(tmp_path.glob(".run.*"))

@@ -1,0 +1,40 @@
+"""The benchmark's smoke version, end to end through the command line (~30 s):
+it must run, write its outputs, and find what the full benchmark finds."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = pytest.mark.lammps
+
+
+@pytest.mark.slow
+def test_smoke_benchmark(tmp_path):
+    out = tmp_path / "bench"
+    res = subprocess.run([sys.executable, "-m", "granchain", "bench", "--smoke", "--out", str(out)],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    s = json.loads((out / "summary.json").read_text())
+    points = s["work_precision"]
+    assert len(points) >= 10
+    assert {p["engine"] for p in points} == {"lammps", "reference"}
+    assert all(p["wall_s"] > 0 for p in points)
+    assert all(b["holds"] for b in s["budget_check"].values()), s["budget_check"]
+    assert s["tailored_vs_naive_speedup"] > 2
+    assert s["savings"]["naive"]["errors"]["v_peak"] <= s["savings"]["tailored"]["errors"]["v_peak"]
+    assert s["batch"]["identical"]
+    assert s["mpi"] and s["mpi"][0]["max_rel_velocity_diff"] <= 1e-10
+    for name in s["scenes"]:
+        assert (out / f"{name}.png").stat().st_size > 10_000
+    assert (out / "work_precision.csv").read_text().count("\n") == len(points) + 1
+
+
+def test_bench_refuses_bad_options(tmp_path):
+    for args, word in ((["--scenes", "nope"], "--scenes"), (["--repeats", "0"], "--repeats")):
+        res = subprocess.run([sys.executable, "-m", "granchain", "bench", *args, "--out",
+                              str(tmp_path / "b")], capture_output=True, text=True, timeout=60)
+        assert res.returncode == 2 and word in res.stderr and "Traceback" not in res.stderr
+        assert len(res.stderr.strip().splitlines()) == 1
+        assert not (tmp_path / "b").exists()

@@ -1,0 +1,40 @@
+"""granchain: waves in a vertical granular chain under gravity, in LAMMPS,
+checked against an in-house integrator (Phys. Rev. E 63, 061310).
+
+The library in four calls::
+
+    import granchain
+    scene = granchain.Scene(grains=300, v_impulse=0.01)   # inputs only, checked field by field
+    plan = granchain.plan(scene)                           # what a run does: pure, no I/O
+    record = granchain.run(scene, out="runs/demo")         # the run, published whole
+    record.status, record.exponents["velocity"]["exponent"], record.probes["velocity"]
+
+``run`` never changes matplotlib's backend and starts no process, so it is safe
+in a notebook. The command line (``granchain --help``) is a thin layer over it.
+"""
+
+from importlib.metadata import PackageNotFoundError, version as _version
+
+try:
+    __version__ = _version("granchain")
+except PackageNotFoundError:   # imported from a source tree that was never installed
+    __version__ = "0+unknown"
+
+from .errors import EngineError, InputError, StabilityError  # noqa: E402
+from .model.plan import Plan, plan  # noqa: E402
+from .model.scene import Scene  # noqa: E402
+from .record import RunRecord  # noqa: E402
+
+
+def run(scene: Scene, out="granchain-run", progress=None) -> RunRecord:
+    """Run ``scene`` end to end into the folder ``out`` and return its record
+    (``status``, exponents, cross-check, timings, and the probe arrays in
+    ``probes``). A failed run is a record too (its status says how it failed);
+    bad input raises InputError before anything runs. ``progress``: a callable
+    taking one line of text, or None."""
+    from .jobs.run import run_scene
+    return run_scene(scene, out, progress=progress or (lambda msg: None))
+
+
+__all__ = ["Scene", "Plan", "plan", "run", "RunRecord", "InputError", "EngineError",
+           "StabilityError", "__version__"]

@@ -1,0 +1,501 @@
+"""The ``granchain`` command: a command table over the library.
+
+Each subcommand is a row of ``COMMANDS``: its options (shared ones come from
+parent parsers) and a handler that calls the library. The library names
+fields and parameters (``v_impulse``, ``out``); ``flag`` maps them to options
+(``--v-impulse``, ``--out``) here and nowhere else. Errors go to stderr as one
+line, ``granchain: <option>: <what is wrong>``; bad input exits with status 2
+before anything runs or is written, a failed run (LAMMPS error, instability,
+cross-check beyond tolerance) with status 1, an interrupted one with 130.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import re
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import EngineError, InputError
+from .model.scene import ENGINES, INTEGER_FIELDS, PAIRS, TABLE_SPACINGS, TABLE_STYLES, Scene
+
+DEFAULT_OUT = "granchain-run"
+SCENE_FIELDS = {f.name for f in dataclasses.fields(Scene)}
+
+
+def flag(name: str) -> str:
+    """The command-line option of a library field or parameter."""
+    return name if name.startswith("-") else "--" + name.replace("_", "-")
+
+
+def flags_in(text: str) -> str:
+    """A library message with its ``field=value`` advice written as options
+    (``timestep=0.001`` becomes ``--timestep 0.001``)."""
+    return re.sub(r"\b([a-z][a-z_]*)=", lambda m: (flag(m.group(1)) + " ")
+                  if m.group(1) in SCENE_FIELDS else m.group(0), text)
+
+
+def _refusal(exc: InputError) -> str:
+    return f"granchain: {flag(exc.option)}: got {exc.value!r}; {exc.allowed}"
+
+
+class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # a value such as -1e3, -inf or -nan is a value, not an unknown option
+        self._negative_number_matcher = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+    def error(self, message):   # one line, no usage dump
+        self.exit(2, f"granchain: {message}\n")
+
+
+def _number(text: str):
+    """A number as typed: int when it is one, else float (NaN and inf included,
+    so that the scene can refuse them by name)."""
+    try:
+        return int(text)
+    except ValueError:
+        pass
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if math.isinf(value) and "inf" not in text.lower():
+        raise argparse.ArgumentTypeError(f"expected a number of magnitude below 1.8e308, got {text!r}")
+    return value
+
+
+def _grains(text: str):
+    return "auto" if text == "auto" else _number(text)
+
+
+OPTIONS = {   # scene field -> help
+    "p": "contact exponent p in F = eta*delta^p (default 1.5)",
+    "v_impulse": "impulse velocity of the top grain, downward (default 1e-3; 0 is the quiet chain)",
+    "grains": "number of grains N, the chain's length (default 3000; 'auto' with --depth: "
+              "just long enough to keep the floor's echo out)",
+    "gravity": "gravitational acceleration g (default 1; 0 is the horizontal chain)",
+    "eta": "contact constant eta (default 5657)",
+    "mass": "grain mass m (default 1)",
+    "diameter": "grain diameter D0 (default 100)",
+    "timestep": "time step (default: chosen from the stiffest contact)",
+    "duration": "simulated time (default: until the leading signal passes the deepest measured grain)",
+    "depth": "deepest measured grain (default: deepest before the floor's echo)",
+    "probes": "number of probe grains log-spaced over the fit range (default 24)",
+    "snapshots": "number of whole-chain snapshots (default 32)",
+    "table_points": "length of the LAMMPS contact table (default: chosen from the overlaps)",
+    "tolerance": "error budget: relative error allowed on peak velocity; the step, table and "
+                 "sampling are chosen to meet it (default 1e-4)",
+    "samples_per_period": "probe samples per period of the top contact (default: from the budget)",
+    "crosscheck_tolerance": "largest allowed max|dv|/max|v| between LAMMPS and the reference "
+                            "(default: the budget's engine share, 0.35 x tolerance)",
+}
+CHOICES = {   # scene field -> (choices, help)
+    "engine": (ENGINES, "lammps (cross-checked against the reference) or reference alone"),
+    "table_style": (TABLE_STYLES, "LAMMPS table interpolation (default spline)"),
+    "table_spacing": (TABLE_SPACINGS, "knots of the written table, even in r**2 or in r (default rsq)"),
+    "pair": (PAIRS, "table (default) or lepton, the analytic law without a table (slower)"),
+}
+
+
+# -- parent parsers: options several commands share ---------------------------
+
+def _scene_parent(axes: bool) -> argparse.ArgumentParser:
+    parent = _Parser(add_help=False)
+    for field, text in OPTIONS.items():
+        kind = str if axes else (_grains if field == "grains" else _number)
+        parent.add_argument(flag(field), dest=field, type=kind, default=None,
+                            help=text + (" ; a,b,c or lo:hi:n" if axes else ""))
+    for field, (choices, text) in CHOICES.items():
+        parent.add_argument(flag(field), dest=field, choices=choices, default=None, help=text)
+    parent.add_argument("--literal-deck", action="store_true",
+                        help="write the deck with the real diameter (coordinates up to N*D0, "
+                             "more rounding) instead of the compact, equivalent geometry")
+    return parent
+
+
+def _quiet_parent() -> argparse.ArgumentParser:
+    parent = _Parser(add_help=False)
+    parent.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    return parent
+
+
+def _jobs_parent() -> argparse.ArgumentParser:
+    parent = _Parser(add_help=False)
+    parent.add_argument("--jobs", type=_number, default=None,
+                        help="scenes run at once (default: one per core)")
+    return parent
+
+
+def _progress(args):
+    if getattr(args, "quiet", False):
+        return lambda msg: None
+    return lambda msg: print(f"granchain: {msg}", file=sys.stderr)
+
+
+# -- from options to library values -------------------------------------------
+
+def scene_from_args(args, axes: dict | None = None) -> Scene:
+    """The scene the options describe (checked field by field)."""
+    given = {k: v for k, v in vars(args).items() if k in SCENE_FIELDS and v is not None}
+    if given.get("grains") == "auto":
+        given["grains"] = None
+    if args.literal_deck:
+        given["compact_deck"] = False
+    given.update({k: v[0] for k, v in (axes or {}).items()})
+    return Scene(**given)
+
+
+def prepared(scene: Scene):
+    """The scene's plan and deck layout: every check that needs more than one
+    input, before anything runs."""
+    from .engines import deck
+    from .model.plan import plan
+    pl = plan(scene)
+    return pl, deck.layout(pl)
+
+
+def sweep_from_args(args) -> list[Scene]:
+    """The sweep's scenes; every value of every axis is checked before any runs."""
+    from .jobs import sweep
+    axes = {}
+    for field in OPTIONS:
+        text = getattr(args, field)
+        if text is not None:
+            axes[field] = sweep.parse_axis(field, text, field in INTEGER_FIELDS)
+    base = scene_from_args(argparse.Namespace(**{**vars(args), **{f: None for f in axes}}), axes)
+    varying = {k: v for k, v in axes.items() if len(v) > 1}
+    scenes = sweep.expand(base, varying)
+    for s in scenes:
+        prepared(s)
+    return scenes
+
+
+def _whole(name: str, value, lo: int = 1, hi: int | None = None) -> None:
+    if value is None:
+        return
+    if not isinstance(value, int) or value < lo or (hi is not None and value > hi):
+        allowed = f"expected a whole number >= {lo}" if hi is None else \
+            f"expected a whole number from {lo} to {hi}"
+        raise InputError(name, value, allowed)
+
+
+def _out(args, *, replace: bool = False, index: str | None = None):
+    from . import store
+    return store.check_writable(args.out, replace=replace, index=index, create=False)
+
+
+# -- the commands ---------------------------------------------------------------
+
+def _report(rec) -> str:
+    summary = rec.summary()
+    lines = [f"status: {rec.status}   out: {rec.out}"]
+    cc = summary["crosscheck"]
+    if cc.get("max_rel_velocity_diff") is not None:
+        lines.append(f"cross-check: max |dv|/max|v| = {cc['max_rel_velocity_diff']:.2e} "
+                     f"(tolerance {cc['tolerance']:g}, {cc['status']})")
+    lines.append(f"{'quantity':<13}{'exponent':>10}{'stderr':>9}{'system.':>9}{'theory':>9}   fit range")
+    for q, f in summary["exponents"].items():
+        th = summary["theory_weak"][q]
+        if f is None:
+            lines.append(f"{q:<13}{'n/a':>10}{'':>9}{'':>9}{th:>9.4f}")
+        else:
+            lo, hi = f["fit_range"]
+            lines.append(f"{q:<13}{f['exponent']:>10.4f}{f['stderr']:>9.4f}{f['systematic']:>9.4f}"
+                         f"{th:>9.4f}   {lo:.0f}-{hi:.0f}")
+    t = summary["timings"]
+    lines.append(f"time: LAMMPS {t['engine_s']:.2f} s, reference {t['reference_s']:.2f} s, "
+                 f"overhead {t['overhead_s']:.2f} s, total {t['total_s']:.2f} s")
+    return "\n".join(lines)
+
+
+def _run_options(p):
+    p.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
+    p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+
+
+def _run_prepare(args):
+    pl, _ = prepared(scene_from_args(args))
+    return pl, _out(args, replace=True)
+
+
+def _run(args, context) -> int:
+    from . import store
+    from .jobs import run
+    pl, out = context
+    rec = run.run_scene(pl, out, progress=_progress(args))
+    if not rec.ok:
+        print(f"granchain: {flags_in(rec.message)}", file=sys.stderr)
+        if args.json and rec.status == "crosscheck_failed":
+            print(store.json_text(rec.summary()), end="")
+        return 1
+    print(store.json_text(rec.summary()) if args.json else _report(rec), end="\n" * (not args.json))
+    return 0
+
+
+def _deck_options(p):
+    p.add_argument("--out", required=True, help="folder for the deck's files")
+
+
+def _deck_prepare(args):
+    scene = scene_from_args(args)
+    return prepared(scene), _out(args, replace=True)
+
+
+def _deck(args, context) -> int:
+    from . import store
+    from .engines import deck
+    (pl, lay), out = context
+    with store.staging(out) as tmp:
+        deck.write(pl, tmp, lay=lay)
+        store.publish(tmp, out)
+    print(out / deck.INPUT)
+    return 0
+
+
+def _sweep_options(p):
+    p.add_argument("--out", required=True, help="sweep folder")
+
+
+def _sweep_prepare(args):
+    from .jobs import sweep
+    _whole("jobs", args.jobs)
+    return sweep_from_args(args), _out(args, index=sweep.INDEX_JSON)
+
+
+def _sweep_like(job, out, summary) -> int:
+    """Run a sweep-backed job; report failed scenes; exit 1 if any, 130 if interrupted."""
+    try:
+        failures, line = summary(job())
+    except KeyboardInterrupt:
+        print(f"granchain: interrupted; finished scenes are kept in {out}", file=sys.stderr)
+        return 130
+    for entry in failures:
+        print(f"granchain: scene {entry['key']} failed: {flags_in(entry['error'] or entry['status'])}",
+              file=sys.stderr)
+    print(line)
+    return 1 if failures else 0
+
+
+def _sweep(args, context) -> int:
+    from .jobs import sweep
+    scenes, out = context
+    return _sweep_like(lambda: sweep.run(scenes, out, jobs=args.jobs, quiet=args.quiet), out,
+                       lambda res: (res.failures, out / sweep.INDEX_CSV))
+
+
+def _reproduce_options(p):
+    p.add_argument("--quick", action="store_true",
+                   help="the same pipeline on 1000-grain chains (a few minutes)")
+    p.add_argument("--out", default=None,
+                   help="output folder (default results/paper, or results/paper-quick)")
+    p.add_argument("--decks", default="lammps_inputs",
+                   help="where the canonical scenes' decks go (default lammps_inputs; "
+                        "not written with --quick)")
+    p.add_argument("--grains", type=_number, default=None,
+                   help="chain length of every scene (default 3000, or 1000 with --quick); "
+                        "decks are written only for the default")
+
+
+def _reproduce_prepare(args):
+    """Refuse what would stop ``reproduce`` part-way: a chain length that some
+    scene of the plan cannot take, a deck folder that cannot be replaced."""
+    from . import store
+    from .jobs import paper, sweep
+    _whole("jobs", args.jobs)
+    args.out = args.out or ("results/paper-quick" if args.quick else "results/paper")
+    if args.grains is not None:
+        Scene(grains=args.grains)   # refused here if it is no chain length
+        try:
+            for s in paper.figures_for(args.quick, args.grains).scenes():
+                prepared(s)
+        except InputError as exc:
+            raise InputError("grains", args.grains,
+                             f"a scene of the paper's plan refuses it ({exc})") from None
+    if not args.quick and paper.figures_for(False, args.grains) == paper.FULL:
+        for name in paper.CANONICAL_DECKS:
+            try:
+                store.check_writable(Path(args.decks) / name, replace=True, create=False)
+            except InputError as exc:
+                raise InputError("decks", args.decks, f"{exc.value}: {exc.allowed}") from None
+    return _out(args, index=sweep.INDEX_JSON)
+
+
+def _reproduce(args, out) -> int:
+    from .jobs import paper
+
+    def job():
+        return paper.reproduce(out, quick=args.quick, jobs=args.jobs,
+                               decks=None if args.quick else args.decks, quiet=args.quiet,
+                               grains=args.grains)
+
+    return _sweep_like(job, out, lambda res: (
+        res["failures"], f"{out / 'README.md'}  ({res['scenes']} scenes: {res['computed']} computed, "
+        f"{res['cached']} reused, {res['failed']} failed; {res['wall_s'] / 60:.1f} min)"))
+
+
+def _published(job, out):
+    """Run a job that publishes ``out`` whole at its end: (its result, None), or
+    (None, exit status) after one line on stderr when an engine fails (1) or
+    the user interrupts it (130)."""
+    try:
+        return job(), None
+    except EngineError as exc:
+        print(f"granchain: {flags_in(str(exc))}", file=sys.stderr)
+        return None, 1
+    except KeyboardInterrupt:
+        print(f"granchain: interrupted; {out} is untouched", file=sys.stderr)
+        return None, 130
+
+
+def _bench_options(p):
+    p.add_argument("--out", default="results/bench", help="output folder (default results/bench)")
+    p.add_argument("--smoke", action="store_true",
+                   help="a short version on tiny chains (a minute), for CI")
+    p.add_argument("--repeats", type=_number, default=None,
+                   help="timed runs per configuration after the warm-up, best kept "
+                        "(default 2, 1 with --smoke)")
+    p.add_argument("--scenes", default=None, help="comma-separated subset of the benchmark scenes")
+    p.add_argument("--no-mpi", dest="mpi", action="store_false",
+                   help="skip the serial against mpiexec -n 2 comparison")
+    p.add_argument("-v", "--verbose", action="store_true",
+                   help="details: convergence of each scene's reference solution")
+
+
+def _bench_prepare(args):
+    from .jobs import bench
+    table = bench.SMOKE_SCENES if args.smoke else bench.SCENES
+    _whole("repeats", args.repeats)
+    if args.scenes is not None:
+        args.scenes = args.scenes.split(",")
+        unknown = [n for n in args.scenes if n not in table]
+        if unknown:
+            raise InputError("scenes", unknown[0], f"expected some of {', '.join(table)}")
+    return _out(args, replace=True)
+
+
+def _bench(args, out) -> int:
+    from .jobs import bench
+    summary, code = _published(lambda: bench.run(
+        out, smoke=args.smoke, repeats=args.repeats, scenes=args.scenes, with_mpi=args.mpi,
+        verbose=args.verbose, progress=lambda m: print(m, flush=True)), out)
+    if summary is None:
+        return code
+    held = all(b["holds"] for b in summary["budget_check"].values())
+    print(f"{out / 'summary.json'}: {len(summary['work_precision'])} points, tailored against "
+          f"naive {summary['tailored_vs_naive_speedup']:.1f}x, reference against LAMMPS "
+          f"{summary['reference_vs_lammps_throughput']:.2f}x, default tolerance "
+          f"{'holds' if held else 'FAILS'} on every scene")
+    return 0 if held else 1
+
+
+def _stress_options(p):
+    p.add_argument("--out", default="results/stability",
+                   help="output folder (default results/stability)")
+    p.add_argument("--smoke", action="store_true",
+                   help="a small map and short runs (a minute), for CI")
+    p.add_argument("--engines", default=None,
+                   help="comma-separated subset of lammps, verlet, yoshida4, gear3 (default all)")
+    p.add_argument("--drift-steps", dest="drift_steps", type=_number, default=None,
+                   help="steps of each energy-drift run (default 1000000, 20000 with --smoke)")
+
+
+def _stress_prepare(args):
+    from .jobs import stress
+    args.engines = stress.parse_engines(args.engines)
+    _whole("drift_steps", args.drift_steps, 100, 10**8)
+    return _out(args, replace=True)
+
+
+def _stress(args, out) -> int:
+    from .jobs import stress
+    summary, code = _published(lambda: stress.run(
+        out, smoke=args.smoke, engines=args.engines, drift_steps=args.drift_steps,
+        progress=_progress(args)), out)
+    if summary is None:
+        return code
+    print(stress.report(summary, out))
+    return 0 if summary["chosen_step_inside"] else 1
+
+
+@dataclasses.dataclass(frozen=True)
+class Command:
+    """One subcommand: help, description, parents (shared options), its own
+    options, ``prepare(args)`` (every check; raises InputError; returns what
+    ``run`` needs) and ``run(args, context) -> exit status``."""
+
+    help: str
+    description: str
+    parents: tuple
+    options: object
+    prepare: object
+    run: object
+
+
+COMMANDS = {
+    "run": Command("run one scene end to end",
+                   "Run one scene: deck, LAMMPS, cross-check, exponents, plots.",
+                   ("scene", "quiet"), _run_options, _run_prepare, _run),
+    "deck": Command("write a scene's standalone LAMMPS deck only",
+                    "Write the deck (input, data, table, snapshot schedule) that 'run' would "
+                    "run, for lmp -in.", ("scene",), _deck_options, _deck_prepare, _deck),
+    "sweep": Command("run a grid of scenes, in parallel, resumable",
+                     "Run every combination of the given values. Any numeric option takes "
+                     "a,b,c or lo:hi:n (n log-spaced values). Finished scenes are kept; "
+                     "rerunning computes only what is missing.",
+                     ("axes", "jobs", "quiet"), _sweep_options, _sweep_prepare, _sweep),
+    "reproduce": Command("the paper's figures and tables (the main job)",
+                         "Run every scene of the paper's Figs. 1-4 (reusing stored ones) and "
+                         "write figures, tables and a README comparing with the paper and the "
+                         "theory.", ("jobs", "quiet"), _reproduce_options, _reproduce_prepare,
+                         _reproduce),
+    "bench": Command("work-precision benchmark: run time against error",
+                     "Solve each benchmark scene to convergence, then time every configuration "
+                     "(tables, lepton, step, dump interval, in-house schemes) against its error; "
+                     "also the tailored deck against a naive one, throughput, batching and MPI. "
+                     "One line per configuration.", (), _bench_options, _bench_prepare, _bench),
+    "stress": Command("stability map, energy drift and scale test",
+                      "Find the largest stable time step over p and v_i for LAMMPS and each "
+                      "in-house scheme, set it beside the scene's own step; track the energy "
+                      "over long runs; time a 1e5-grain run.", ("quiet",), _stress_options,
+                      _stress_prepare, _stress),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parents = {"scene": _scene_parent(axes=False), "axes": _scene_parent(axes=True),
+               "quiet": _quiet_parent(), "jobs": _jobs_parent()}
+    parser = _Parser(prog="granchain", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"granchain {__version__}")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    for name, cmd in COMMANDS.items():
+        p = sub.add_parser(name, help=cmd.help, description=cmd.description,
+                           parents=[parents[k] for k in cmd.parents])
+        cmd.options(p)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    cmd = COMMANDS[args.command]
+    try:
+        context = cmd.prepare(args)
+    except InputError as exc:
+        print(_refusal(exc), file=sys.stderr)
+        return 2
+    try:
+        return cmd.run(args, context)
+    except KeyboardInterrupt:
+        print("granchain: interrupted; earlier results are untouched", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

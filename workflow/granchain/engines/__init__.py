@@ -1,0 +1,1 @@
+"""Engines behind one interface (registry): the LAMMPS deck and session, the in-house integrator, dumps and guards."""

@@ -1,0 +1,185 @@
+"""Read LAMMPS dumps back through MDAnalysis, at full precision.
+
+MDAnalysis stores positions and velocities as float32, which would round a
+signal of ~1e-5 on coordinates of ~1e5 to nothing. So the columns that matter
+(``vz``, ``c_disp[3]``) are read as ``additional_columns``, which stay float64;
+the deck writes them with 17 significant digits. Frames are checked for their
+atom count and atom ids, sorted by atom id, and every value must be finite: a
+dump that is empty, truncated or garbled raises :class:`EngineError` naming the
+file, and one holding NaN or inf (LAMMPS writes them only once the dynamics has
+blown up) raises :class:`StabilityError`.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from . import deck, guard
+from .trajectory import Trajectory
+from ..errors import EngineError, StabilityError
+
+VELOCITY = "vz"
+DISPLACEMENT = "c_disp[3]"
+ID = "id"
+
+
+def _why(exc: BaseException) -> str:
+    """An exception's text on one short line."""
+    text = " ".join(str(exc).split()) or type(exc).__name__
+    return text if len(text) <= 160 else text[:157] + "..."
+
+
+def _universe(path: Path, columns: list[str]):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")   # "guessed all masses to 1.0": masses are not read
+        import MDAnalysis as mda
+        try:
+            return mda.Universe(str(path), format="LAMMPSDUMP", topology_format="LAMMPSDUMP",
+                                additional_columns=columns, dt=1.0)
+        except Exception as exc:
+            raise EngineError(f"cannot read dump {path.name}: {_why(exc)}") from exc
+
+
+def read_columns(path: Path, columns: list[str], ids, plan) -> tuple[np.ndarray, dict]:
+    """Steps (F,) and each column as (F, atoms) float64, atoms in id order; every
+    frame must hold exactly the atom ids ``ids``, and every value be finite (else
+    the run of ``plan`` blew up)."""
+    path = Path(path)
+    ids = np.asarray(ids, dtype=np.int64)
+    atoms = len(ids)
+    if not path.exists():
+        raise EngineError(f"dump {path.name} was not written")
+    if path.stat().st_size == 0:
+        raise EngineError(f"dump {path.name} is empty")
+    u = _universe(path, [ID, *columns])
+    if u.atoms.n_atoms != atoms:
+        raise EngineError(f"dump {path.name} has {u.atoms.n_atoms} atoms per frame, expected {atoms}")
+    steps = []
+    data = {c: [] for c in columns}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")   # a frame lacking a column is refused below
+            for ts in u.trajectory:
+                steps.append(int(ts.data["step"]))
+                for c in [ID, *columns]:
+                    if c not in ts.data or len(ts.data[c]) != atoms:
+                        raise EngineError(f"dump {path.name}: frame at step {steps[-1]} lacks {c}")
+                if not np.array_equal(ts.data[ID], ids):
+                    raise EngineError(f"dump {path.name}: frame at step {steps[-1]} holds other "
+                                      "atoms than the scene's; the dump is corrupt")
+                for c in columns:
+                    data[c].append(np.asarray(ts.data[c], dtype=np.float64))
+    except (ValueError, IndexError, EOFError, OSError) as exc:
+        raise EngineError(f"dump {path.name} is truncated or corrupt: {_why(exc)}") from exc
+    arrays = {c: np.array(v).reshape(len(steps), atoms) for c, v in data.items()}
+    for c, values in arrays.items():
+        bad = ~np.isfinite(values)
+        if bad.any():
+            frame, atom = (int(i[0]) for i in np.nonzero(bad))
+            raise StabilityError("LAMMPS", f"{path.name} holds {c} = {values[frame, atom]} for "
+                                 f"atom {ids[atom]}, not a finite number", int(steps[frame]),
+                                 guard.suggested_timestep(plan, plan.dt))
+    return np.array(steps, dtype=np.int64), arrays
+
+
+def expected_probe_steps(plan, k: int) -> np.ndarray:
+    """Steps at which segment k samples the probes (step 0 belongs to segment 0)."""
+    ends = plan.schedule.segment_ends
+    start = ends[k - 1] if k else -1
+    every = plan.budget.sample_every
+    first = (start // every + 1) * every
+    return np.arange(first, ends[k] + 1, every, dtype=np.int64)
+
+
+def _span(steps) -> str:
+    if len(steps) == 0:
+        return "no frames"
+    return f"{len(steps)} frame{'s' * (len(steps) > 1)} (steps {steps[0]} to {steps[-1]})"
+
+
+def read_probe_segment(folder: Path, plan, k: int):
+    """Segment k's probe dump: (steps, velocity (T, P), displacement (T, P))."""
+    steps, cols = read_columns(Path(folder) / deck.PROBE_DUMP.format(k=k),
+                               [VELOCITY, DISPLACEMENT], plan.schedule.probe_grains, plan)
+    want = expected_probe_steps(plan, k)
+    if not np.array_equal(steps, want):
+        raise EngineError(f"dump {deck.PROBE_DUMP.format(k=k)} holds {_span(steps)}, expected "
+                          f"{_span(want)}; it is truncated or the run is incomplete")
+    return steps, cols[VELOCITY], cols[DISPLACEMENT]
+
+
+def read_snapshot_segment(folder: Path, plan, k: int):
+    """Segment k's snapshots: (steps, velocity (S, N)); empty where it has none."""
+    want = deck.segment_snapshots(plan)[k]
+    if not want:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, plan.grains))
+    steps, cols = read_columns(Path(folder) / deck.SNAPSHOT_DUMP.format(k=k), [VELOCITY],
+                               np.arange(1, plan.grains + 1), plan)
+    if list(steps) != want:
+        raise EngineError(f"dump {deck.SNAPSHOT_DUMP.format(k=k)} holds {_span(steps)}, expected "
+                          f"{_span(want)}; it is truncated or the run is incomplete")
+    return steps, cols[VELOCITY]
+
+
+def join(parts) -> tuple:
+    """Concatenate per-segment tuples of arrays along the first axis."""
+    return tuple(np.concatenate(arrays) for arrays in zip(*parts))
+
+
+def read_probes(folder: Path, plan):
+    """Every segment's probes: (steps, velocity (T, P), displacement (T, P))."""
+    return join(read_probe_segment(folder, plan, k) for k in range(len(plan.schedule.segment_ends)))
+
+
+def read_snapshots(folder: Path, plan):
+    """Every segment's snapshots: (steps, velocity (S, N))."""
+    return join(read_snapshot_segment(folder, plan, k)
+                for k in range(len(plan.schedule.segment_ends)))
+
+
+def trajectory(plan, probes, snapshots) -> Trajectory:
+    """A Trajectory from what read_probes and read_snapshots return."""
+    steps, velocity, displacement = probes
+    snap_steps, snap_v = snapshots
+    return Trajectory(time=steps * plan.dt, grain=plan.schedule.probe_grains.copy(),
+                      velocity=velocity, displacement=displacement,
+                      snapshot_time=np.asarray(snap_steps, dtype=float) * plan.dt,
+                      snapshot_velocity=snap_v)
+
+
+def read_run(folder: Path, plan) -> Trajectory:
+    """The run's probe series and snapshots as a Trajectory."""
+    return trajectory(plan, read_probes(folder, plan), read_snapshots(folder, plan))
+
+
+class SegmentReader:
+    """Reads each finished segment's dumps while LAMMPS computes the next one.
+
+    Segment k's files are closed (undump) before segment k + 1 creates its
+    probe dump, so that file's existence says segment k is complete.
+    """
+
+    def __init__(self, plan, folder: Path):
+        self.plan, self.folder = plan, Path(folder)
+        self.count = len(plan.schedule.segment_ends)
+        self.probes, self.snapshots = [], []
+
+    def _read_next(self):
+        k = len(self.probes)
+        self.probes.append(read_probe_segment(self.folder, self.plan, k))
+        self.snapshots.append(read_snapshot_segment(self.folder, self.plan, k))
+
+    def poll(self):
+        """Read every segment known to be complete."""
+        while (len(self.probes) < self.count - 1 and
+               (self.folder / deck.PROBE_DUMP.format(k=len(self.probes) + 1)).exists()):
+            self._read_next()
+
+    def finish(self) -> Trajectory:
+        """Read the rest (LAMMPS has finished) and join the segments."""
+        while len(self.probes) < self.count:
+            self._read_next()
+        return trajectory(self.plan, join(self.probes), join(self.snapshots))

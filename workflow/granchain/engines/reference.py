@@ -1,0 +1,363 @@
+"""The in-house integrator: Eq. 1 in displacement-from-equilibrium form (Eq. 6).
+
+With ``psi_n`` the displacement of grain n from equilibrium and
+``delta_n = delta0_n + psi_n - psi_{n+1}`` the overlap of contact n
+(``psi_{N+1} = 0``: the floor), Eq. 1 becomes
+
+    m psi_n'' = e_{n-1} - e_n,   e_n = F(delta_n) - F(delta0_n),   e_0 = 0,
+
+because the static forces balance gravity exactly (Eq. 4). Working with psi
+keeps the weak signal (~1e-5 of a grain) at full precision, where absolute
+coordinates of ~1e5 would round it. The scheme is velocity Verlet, step for
+step what LAMMPS' ``fix nve`` does, so a difference between the two is the
+contact table and LAMMPS' rounding, never the method.
+
+The start is the deck's own: grains sit where the data file puts them (the
+equilibrium rounded to doubles), and grain 1 moves down at ``v_impulse``.
+
+Other schemes, for the work-precision benchmark (``SCHEMES``): ``yoshida4``,
+the fourth-order symplectic triple jump (three Verlet substeps, weights
+``w1, w0, w1``); ``gear3``, the paper's third-order Gear predictor-corrector
+(four Nordsieck values x, v dt, a dt^2/2, b dt^3/6; corrector 1/6, 5/6, 1, 1/3).
+
+Two savings (both exact to rounding): ``window=True`` integrates only the
+grains the signal can have reached, a fast bound on the front plus
+``WINDOW_MARGIN`` grains (the rest sit at equilibrium, where the force is zero
+to the last bit); ``run_batch`` integrates many scenes of one chain as rows of
+one array, so each NumPy call does a sweep's work.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time as _time
+
+import numpy as np
+
+from .deck import Layout, layout
+from .guard import EVERY as GUARD_EVERY, Guard
+from .trajectory import Trajectory
+from ..model import contact, travel
+from ..model.energy import overlap_changes
+from ..model.plan import Plan
+
+
+def initial_displacement(plan: Plan, lay: Layout | None = None) -> np.ndarray:
+    """psi at t = 0 as the deck represents it.
+
+    The data file's coordinates are doubles; the overlap LAMMPS sees,
+    ``D0 - (z_{n+1} - z_n)``, is exact in floating point (Sterbenz), so its
+    difference from the exact ``delta0`` is the deck's rounding, replayed here.
+    """
+    lay = layout(plan) if lay is None else lay
+    delta_deck = lay.diameter - np.diff(lay.positions)
+    ddelta = delta_deck - plan.statics.overlaps          # = psi_n - psi_{n+1}
+    return np.cumsum(ddelta[::-1])[::-1]
+
+
+def contact_excess(delta0: np.ndarray, eta: float, p: float):
+    """A pure force function ``excess(dpsi, out)``: ``F(delta0 + dpsi) - F(delta0)``,
+    over the last axis (``dpsi`` may hold one chain per row).
+
+    ``F(delta0)`` is evaluated by the same arithmetic, so the excess is exactly
+    zero at equilibrium: the static chain is balanced to the last bit.
+    """
+    if p == 1.5:
+        def law(d, out):
+            np.sqrt(d, out=out)
+            out *= d
+    elif p == 2.0:
+        def law(d, out):
+            np.multiply(d, d, out=out)
+    elif p == 1.0:
+        def law(d, out):
+            out[...] = d
+    else:
+        def law(d, out):
+            np.power(d, p, out=out)
+    delta0 = np.asarray(delta0, float)
+    f0 = np.empty_like(delta0)
+    law(np.maximum(delta0, 0.0), f0)
+    f0 *= eta
+    buffers = {}
+
+    def excess(dpsi, out):
+        n = dpsi.shape[-1]
+        delta = buffers.get(dpsi.shape)
+        if delta is None:
+            delta = buffers[dpsi.shape] = np.empty(dpsi.shape)
+        np.add(delta0[:n], dpsi, out=delta)
+        np.maximum(delta, 0.0, out=delta)
+        law(delta, out)
+        out *= eta
+        out -= f0[:n]
+        return out
+    return excess
+
+
+@dataclasses.dataclass
+class ReferenceResult:
+    trajectory: Trajectory
+    steps: int
+    force_evaluations: int
+    wall_s: float
+    final_psi: np.ndarray
+    final_velocity: np.ndarray
+    atom_steps: int = 0        # grains integrated, summed over steps
+    energy_error: float | None = None   # largest |E - E0| / (m v_i**2 / 2) the guard saw
+
+
+def chain_acceleration(delta0: np.ndarray, eta: float, p: float, mass: float, floor: bool = True):
+    """A pure function ``accel(psi, out, n=None) -> out``, the right side of Eq. 6 over m.
+
+    ``delta0`` holds the static overlap of each contact: N of them with a fixed
+    floor under the last grain (``psi_{N+1} = 0``), N - 1 for a free chain.
+    ``psi`` is (N,) or (B, N), one chain per row. With ``n`` only grains
+    ``1..n`` are computed, grain n + 1 held where it is (``out[..., n:]`` is
+    left as it was).
+    """
+    excess = contact_excess(np.asarray(delta0, float), eta, p)
+    inv_m = 1.0 / mass
+    buffers = {}
+
+    def accel(psi, out, n=None):
+        full = psi.shape[-1]
+        n = full if n is None or n >= full else n
+        key = psi.shape[:-1] + (n,)
+        if key not in buffers:
+            buffers[key] = (np.empty(key), np.empty(key))
+        dpsi, e = buffers[key]
+        if n < full:
+            np.subtract(psi[..., :n], psi[..., 1:n + 1], out=dpsi)
+        else:
+            np.subtract(psi[..., :-1], psi[..., 1:], out=dpsi[..., :full - 1])
+            if floor:
+                dpsi[..., -1] = psi[..., -1]
+        contacts = n if (n < full or floor) else full - 1
+        excess(dpsi[..., :contacts], e[..., :contacts])
+        o = out[..., :n]
+        o[..., 0] = -e[..., 0]
+        np.subtract(e[..., :n - 1], e[..., 1:n], out=o[..., 1:n])
+        if n == full and not floor:
+            o[..., -1] = e[..., full - 2]
+        o *= inv_m
+        return out
+    return accel
+
+
+def acceleration_function(plan: Plan):
+    """``chain_acceleration`` for the plan's chain on its floor."""
+    s = plan.scene
+    return chain_acceleration(plan.statics.overlaps, s.eta, s.p, s.mass)
+
+
+def step_verlet(psi, v, a, accel, dt, n=None):
+    """One velocity-Verlet step in place, as LAMMPS fix nve does it (on grains
+    ``:n`` only, when given)."""
+    sl = np.s_[..., :n]
+    v[sl] += 0.5 * dt * a[sl]
+    psi[sl] += dt * v[sl]
+    accel(psi, a, n)
+    v[sl] += 0.5 * dt * a[sl]
+
+
+_W1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
+_W0 = 1.0 - 2.0 * _W1
+
+
+def step_yoshida4(psi, v, a, accel, dt, n=None):
+    """One fourth-order symplectic step: Verlet substeps of w1 dt, w0 dt, w1 dt."""
+    for w in (_W1, _W0, _W1):
+        step_verlet(psi, v, a, accel, w * dt, n)
+
+
+class Gear3:
+    """The paper's third-order Gear predictor-corrector, in Nordsieck form.
+
+    State (x, v dt, a dt^2/2, b dt^3/6) with b = da/dt; one force evaluation
+    per step. ``psi`` and ``v`` are kept in step with the state.
+    """
+
+    CORRECTOR = (1.0 / 6.0, 5.0 / 6.0, 1.0, 1.0 / 3.0)
+
+    def __init__(self, v, a, jerk, dt):
+        self.r1 = v * dt
+        self.r2 = a * (0.5 * dt * dt)
+        self.r3 = jerk * (dt ** 3 / 6.0)
+
+    def step(self, psi, v, a, accel, dt, n=None):
+        sl = np.s_[..., :n]
+        r1, r2, r3 = self.r1[sl], self.r2[sl], self.r3[sl]
+        psi[sl] += r1 + r2 + r3
+        r1 += 2.0 * r2 + 3.0 * r3
+        r2 += 3.0 * r3
+        accel(psi, a, n)
+        corr = a[sl] * (0.5 * dt * dt) - r2
+        c0, c1, c2, c3 = self.CORRECTOR
+        psi[sl] += c0 * corr
+        r1 += c1 * corr
+        r2 += c2 * corr
+        r3 += c3 * corr
+        v[sl] = r1 / dt
+
+
+SCHEMES = {"verlet": 1, "yoshida4": 3, "gear3": 1}   # force evaluations per step
+WINDOW_MARGIN = 64           # grains integrated ahead of the fast bound on the front
+WINDOW_EVERY = 64            # steps between window updates
+
+
+def initial_jerk(plan: Plan, psi, v) -> np.ndarray:
+    """da/dt at t = 0: each contact's stiffness times its rate of compression."""
+    scene = plan.scene
+    k = contact.stiffness(plan.statics.overlaps + overlap_changes(psi), scene.eta, scene.p)
+    rate = k * overlap_changes(v)
+    jerk = np.empty_like(psi)
+    jerk[..., 0] = -rate[..., 0]
+    jerk[..., 1:] = rate[..., :-1] - rate[..., 1:]
+    return jerk / scene.mass
+
+
+def window_sizes(plan: Plan, steps: int) -> np.ndarray:
+    """Grains integrated in each block of WINDOW_EVERY steps: the front's fast
+    bound (1.2 times the larger of sound and solitary speed) at the block's
+    end, plus WINDOW_MARGIN, rounded up to a multiple of 64."""
+    t = (np.arange(steps // WINDOW_EVERY + 1) + 1) * WINDOW_EVERY * plan.dt
+    times = plan.travel.arrival_times(travel.FAST)
+    front = np.searchsorted(times, t)
+    n = front + WINDOW_MARGIN
+    return np.minimum(plan.grains, -(-n // 64) * 64)
+
+
+def initial_state(plans) -> tuple[np.ndarray, np.ndarray]:
+    """psi and v at t = 0, one row per plan: the deck's equilibrium, grain 1 at
+    its impulse."""
+    psi = np.array([initial_displacement(pl) for pl in plans])
+    v = np.zeros_like(psi)
+    v[:, 0] = [pl.scene.v_impulse for pl in plans]
+    return psi, v
+
+
+def start(plans, scheme: str, dt: float):
+    """Everything a run of ``plans`` (one chain) with ``scheme`` at ``dt`` starts
+    from: the force function, psi, v, a (rows of one array) and the stepper."""
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme must be one of {', '.join(SCHEMES)}")
+    accel = acceleration_function(plans[0])
+    psi, v = initial_state(plans)
+    a = accel(psi, np.empty_like(psi))
+    if scheme == "gear3":
+        stepper = Gear3(v, a, initial_jerk(plans[0], psi, v), dt).step
+    else:
+        stepper = step_verlet if scheme == "verlet" else step_yoshida4
+    return accel, psi, v, a, stepper
+
+
+def integrate(state, dt: float, steps: int, observe, sizes=None) -> int:
+    """Advance ``state`` (what ``start`` returns) by ``steps`` steps of ``dt``,
+    calling ``observe(step, psi, v)`` after each; ``sizes`` (window_sizes) limits
+    each block of WINDOW_EVERY steps to the grains the signal can have reached.
+    Returns the atom-steps integrated. The one stepping loop of the engine."""
+    accel, psi, v, a, stepper = state
+    grains = psi.shape[-1]
+    atom_steps = 0
+    n = None
+    with np.errstate(over="ignore", invalid="ignore"):   # a blow-up is the guard's to report
+        for step in range(1, steps + 1):
+            if sizes is not None:
+                n = int(sizes[(step - 1) // WINDOW_EVERY])
+                n = None if n >= grains else n
+            stepper(psi, v, a, accel, dt, n)
+            atom_steps += grains if n is None else n
+            observe(step, psi, v)
+    return atom_steps
+
+
+def _check_batch(plans):
+    def chain(pl):
+        s = pl.scene
+        return {"p": s.p, "eta": s.eta, "mass": s.mass, "gravity": s.gravity,
+                "grains": pl.grains, "dt": pl.dt, "compact_deck": s.compact_deck}
+    first = chain(plans[0])
+    for pl in plans[1:]:
+        for k, value in chain(pl).items():
+            if value != first[k]:
+                raise ValueError(f"scenes of a batch must agree on {k}")
+
+
+def run(plan: Plan, steps: int | None = None, scheme: str = "verlet",
+        window: bool = False, guard: bool = True) -> ReferenceResult:
+    """Integrate the plan; sample probes every ``budget.sample_every`` steps
+    (step 0 included) and the whole chain at ``schedule.snapshot_steps``. With
+    ``guard`` the run stops with StabilityError as soon as it blows up (see
+    ``guard``; checked every ``guard.EVERY`` steps and at the end)."""
+    return run_batch([plan], None if steps is None else [steps], scheme, window, guard)[0]
+
+
+class _Recorder:
+    """One scene's samples, taken from its row of the batch on its own schedule."""
+
+    def __init__(self, plan: Plan, steps: int, psi0: np.ndarray, v0: np.ndarray):
+        self.plan, self.steps = plan, steps
+        self.probes = plan.schedule.probe_grains - 1
+        self.every = plan.budget.sample_every
+        n = steps // self.every + 1
+        self.vel, self.disp = np.empty((n, len(self.probes))), np.empty((n, len(self.probes)))
+        self.snap_steps = [int(x) for x in plan.schedule.snapshot_steps if x <= steps]
+        self.snaps = np.empty((len(self.snap_steps), plan.grains))
+        self.psi0 = psi0[self.probes].copy()
+        self.vel[0], self.disp[0] = v0[self.probes], 0.0
+        self.k, self.s = 1, 0
+        self.final = None
+
+    def take(self, step: int, psi, v):
+        if step % self.every == 0:
+            self.vel[self.k] = v[self.probes]
+            self.disp[self.k] = psi[self.probes] - self.psi0
+            self.k += 1
+        if self.s < len(self.snap_steps) and step == self.snap_steps[self.s]:
+            self.snaps[self.s] = v
+            self.s += 1
+        if step == self.steps:
+            self.final = (psi.copy(), v.copy())
+
+    def trajectory(self) -> Trajectory:
+        dt = self.plan.dt
+        return Trajectory(time=np.arange(len(self.vel)) * self.every * dt,
+                          grain=self.plan.schedule.probe_grains.copy(), velocity=self.vel,
+                          displacement=self.disp,
+                          snapshot_time=np.array(self.snap_steps, dtype=float) * dt,
+                          snapshot_velocity=self.snaps)
+
+
+def run_batch(plans, steps=None, scheme: str = "verlet",
+              window: bool = False, guard: bool = True) -> list[ReferenceResult]:
+    """Integrate plans that share the chain and the step (they may differ in
+    impulse, probes, sampling and length of run) as rows of one array; each
+    result is the one ``run`` gives. ``steps``: one count per plan."""
+    t0 = _time.perf_counter()
+    first = plans[0]
+    _check_batch(plans)
+    counts = [pl.steps for pl in plans] if steps is None else [int(x) for x in steps]
+    total = max(counts)
+    dt = first.dt
+    state = start(plans, scheme, dt)
+    psi, v = state[1], state[2]
+    fastest = max(plans, key=lambda pl: pl.scene.v_impulse)
+    sizes = window_sizes(fastest, total) if window and first.scene.gravity > 0 else None
+    recorders = [_Recorder(pl, c, psi[j], v[j]) for j, (pl, c) in enumerate(zip(plans, counts))]
+    guards = [Guard(pl, psi[j], v[j]) for j, pl in enumerate(plans)] if guard else []
+
+    def observe(step, psi, v):
+        for j, rec in enumerate(recorders):
+            if step <= rec.steps:
+                rec.take(step, psi[j], v[j])
+                if guards and (step % GUARD_EVERY == 0 or step == rec.steps):
+                    guards[j].enforce(step, psi[j], v[j])
+
+    atom_steps = integrate(state, dt, total, observe, sizes)
+    wall = (_time.perf_counter() - t0) / len(plans)
+    evaluations = SCHEMES[scheme]
+    return [ReferenceResult(rec.trajectory(), rec.steps, evaluations * rec.steps + 1, wall,
+                            *(rec.final or (psi[j].copy(), v[j].copy())), atom_steps,
+                            guards[j].worst if guards else None)
+            for j, rec in enumerate(recorders)]

@@ -1,0 +1,261 @@
+"""Sweeps: a grid of scenes through the same pipeline, in parallel, resumable.
+
+Each scene is stored under ``OUT/scenes/<key>``, the key a hash of its inputs,
+of what the scene derives from them (table, step, probes, run length: a change
+in how a scene plans its run makes a new key) and of ``CACHE_VERSION``, raised
+whenever the analysis of a run changes meaning.
+A scene folder is published only when complete, its record included (see
+``store`` and ``record``), so an interrupted sweep keeps every finished scene
+and a rerun of the same command computes only what is missing; a scene that
+failed is retried. ``OUT/sweep.json``
+and ``OUT/sweep.csv`` index every scene of the grid with its status, rewritten
+atomically after each one finishes. One sweep at a time per folder: a sweep
+clears the staging folders an interrupted one left behind.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import ctypes
+import dataclasses
+import hashlib
+import itertools
+import json
+import math
+import multiprocessing
+import os
+import shutil
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import record, store
+from ..engines import deck
+from ..errors import InputError
+from ..model.plan import plan as make_plan
+from ..model.scene import Scene
+
+CACHE_VERSION = 3
+INDEX_JSON = "sweep.json"
+INDEX_CSV = "sweep.csv"
+QUANTITIES = ("velocity", "displacement", "speed", "width", "rise_time")
+
+
+def parse_axis(option: str, text: str, integer: bool = False) -> list:
+    """Values of one axis: ``a,b,c``, or ``lo:hi:n`` for n log-spaced values from
+    lo to hi inclusive, or a single value."""
+    def number(t):
+        try:
+            x = float(t)
+        except ValueError:
+            raise InputError(option, text, "expected numbers: a,b,c or lo:hi:n (log-spaced)") from None
+        if not math.isfinite(x):
+            raise InputError(option, text, "expected finite numbers")
+        return x
+
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 3:
+            raise InputError(option, text, "a range is lo:hi:n, n log-spaced values")
+        lo, hi, n = number(parts[0]), number(parts[1]), number(parts[2])
+        if not (lo > 0 and hi > 0):
+            raise InputError(option, text, "a log-spaced range needs lo > 0 and hi > 0")
+        if n != int(n) or n < 1:
+            raise InputError(option, text, "n in lo:hi:n must be a whole number >= 1")
+        values = list(np.geomspace(lo, hi, int(n)))
+    else:
+        values = [number(t) for t in text.split(",") if t.strip()]
+        if not values:
+            raise InputError(option, text, "expected at least one value")
+    if integer:
+        if ":" not in text and any(v != int(v) for v in values):
+            raise InputError(option, text, "expected whole numbers")
+        values = [int(round(v)) for v in values]   # a log range lands on the nearest ones
+    return list(dict.fromkeys(float(v) if not integer else v for v in values))
+
+
+def expand(base: Scene, axes: dict[str, list]) -> list[Scene]:
+    """Every combination of the axes' values, applied to ``base`` (checked)."""
+    names = list(axes)
+    return [base.replace(**dict(zip(names, combo)))
+            for combo in itertools.product(*(axes[n] for n in names))]
+
+
+def key(scene: Scene) -> str:
+    """A short, stable name for a scene: the hash of its inputs and of what its
+    plan and deck derive from them (``record.derived``)."""
+    pl = make_plan(scene)
+    text = store.json_text({"cache": CACHE_VERSION, "inputs": scene.inputs(),
+                            "derived": record.derived(pl, deck.layout(pl))})
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def finished(folder: Path) -> record.RunRecord | None:
+    """The stored record of a complete scene that passed, or None."""
+    try:
+        rec = record.RunRecord.load(folder)
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return rec if rec.ok else None
+
+
+def _die_with_parent():
+    """Workers end when the sweep does, even when it is killed (Linux)."""
+    try:
+        ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+def _run_one(scene: Scene, folder: Path) -> record.RunRecord:
+    """Run one scene in a worker; report, never raise."""
+    from . import run as one_run
+    t0 = time.perf_counter()
+    try:
+        rec = one_run.run_scene(scene, folder, keep_dumps=False)
+    except Exception as exc:   # anything else: this scene fails, the sweep goes on
+        rec = failed(scene, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
+    return dataclasses.replace(rec, probes=None)   # the arrays stay in the scene's folder
+
+
+def failed(scene: Scene, message: str, seconds: float | None = None) -> record.RunRecord:
+    """The record of a scene whose run ended without one of its own (its worker died)."""
+    return record.RunRecord(status="engine_error", out=None, inputs=scene.inputs(), derived={},
+                            timings={"total_s": seconds}, failure={"kind": "worker",
+                                                                   "message": message})
+
+
+class Progress:
+    """One status line on stderr: a bar, counts and an ETA from the scenes run so far."""
+
+    def __init__(self, total: int, cached: int, stream=sys.stderr, quiet=False):
+        self.total, self.cached, self.done, self.failed = total, cached, 0, 0
+        self.stream, self.quiet = stream, quiet
+        self.t0 = time.perf_counter()
+        self.tty = hasattr(stream, "isatty") and stream.isatty()
+
+    def line(self) -> str:
+        finished = self.cached + self.done + self.failed
+        width = 30
+        fill = int(width * finished / self.total) if self.total else width
+        computed = self.done + self.failed
+        todo = self.total - finished
+        elapsed = time.perf_counter() - self.t0
+        eta = f"ETA {_clock(elapsed / computed * todo)}" if computed and todo else (
+            "done" if not todo else "ETA ...")
+        return (f"[{'#' * fill}{'.' * (width - fill)}] {finished}/{self.total} scenes "
+                f"({self.cached} cached, {self.failed} failed), {_clock(elapsed)} elapsed, {eta}")
+
+    def update(self, ok: bool, note: str = ""):
+        if ok:
+            self.done += 1
+        else:
+            self.failed += 1
+        if self.quiet:
+            return
+        if note:
+            self.stream.write(("\r\033[K" if self.tty else "") + note + "\n")
+        self.stream.write(("\r\033[K" + self.line()) if self.tty else self.line() + "\n")
+        self.stream.flush()
+
+    def start(self):
+        if not self.quiet:
+            self.stream.write(self.line() + ("" if self.tty else "\n"))
+            self.stream.flush()
+
+    def close(self):
+        if not self.quiet and self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+def _clock(seconds: float) -> str:
+    seconds = int(round(seconds))
+    return f"{seconds // 60}m{seconds % 60:02d}s" if seconds >= 60 else f"{seconds}s"
+
+
+@dataclasses.dataclass
+class SweepResult:
+    out: Path
+    entries: list[dict]
+
+    @property
+    def failures(self) -> list[dict]:
+        return [e for e in self.entries if e["status"] != "ok"]
+
+
+def _entry(scene: Scene, k: str, rec: record.RunRecord | None, state: str) -> dict:
+    return {"key": k, "inputs": scene.inputs(), "status": rec.status if rec else state,
+            "source": state, "error": rec.message if rec else None,
+            "seconds": rec.timings.get("total_s") if rec else None,
+            "exponents": rec.exponents if rec else None,
+            "crosscheck": rec.crosscheck if rec else None}
+
+
+def _write_index(out: Path, scenes, keys, entries):
+    rows = [entries.get(k) or _entry(s, k, None, "pending") for s, k in zip(scenes, keys)]
+    store.write_json(out / INDEX_JSON, {"cache_version": CACHE_VERSION, "scenes": rows})
+    varying = [f for f in scenes[0].inputs() if len({json.dumps(s.inputs()[f]) for s in scenes}) > 1]
+    stats = ("", "_stderr", "_systematic")
+    table = []
+    for r in rows:
+        row = {"key": r["key"], "status": r["status"], **{f: r["inputs"][f] for f in varying}}
+        for q in QUANTITIES:
+            f = (r.get("exponents") or {}).get(q) or {}
+            for suffix, name in zip(stats, ("exponent", "stderr", "systematic")):
+                value = f.get(name)
+                row[q + suffix] = math.nan if value is None else value
+        table.append(row)
+    store.write_csv(out / INDEX_CSV, table,
+                    ["key", "status", *varying, *(q + s for q in QUANTITIES for s in stats)])
+
+
+def run(scenes: list[Scene], out, jobs: int | None = None, quiet: bool = False,
+        stream=sys.stderr) -> SweepResult:
+    """Run every scene not yet stored under ``out``; ``jobs`` workers (all cores
+    by default), each a fresh process (spawned, never forked: safe from a
+    notebook or a threaded program)."""
+    out = store.check_writable(out, index=INDEX_JSON)
+    keys = [key(s) for s in scenes]     # plans every scene: bad input is refused before any runs
+    (out / "scenes").mkdir(parents=True, exist_ok=True)
+    for stale in (out / "scenes").glob(".*"):   # staging left by a killed sweep (one per folder)
+        shutil.rmtree(stale, ignore_errors=True)
+    entries = {}
+    todo = []
+    for s, k in zip(scenes, keys):
+        rec = finished(out / "scenes" / k)
+        if rec is not None:
+            entries[k] = _entry(s, k, rec, "cached")
+        elif k not in {t[1] for t in todo}:
+            todo.append((s, k))
+    progress = Progress(len(set(keys)), len(entries), stream=stream, quiet=quiet)
+    _write_index(out, scenes, keys, entries)
+    progress.start()
+    jobs = jobs or os.cpu_count() or 1
+    ctx = multiprocessing.get_context("spawn")
+    pool = cf.ProcessPoolExecutor(max_workers=max(1, min(jobs, len(todo) or 1)), mp_context=ctx,
+                                  initializer=_die_with_parent)
+    try:
+        futures = {pool.submit(_run_one, s, out / "scenes" / k): (s, k) for s, k in todo}
+        for fut in cf.as_completed(futures):
+            s, k = futures[fut]
+            try:
+                rec = fut.result()
+            except cf.process.BrokenProcessPool as exc:
+                rec = failed(s, f"worker died: {exc}")
+            entries[k] = _entry(s, k, rec, "computed")
+            _write_index(out, scenes, keys, entries)
+            label = ", ".join(f"{f}={s.inputs()[f]:g}" for f in ("p", "v_impulse") if s.inputs()[f] is not None)
+            grains = s.inputs()["grains"]
+            label += f", grains={grains if grains is not None else 'auto'}"
+            progress.update(rec.ok, "" if rec.ok else f"failed: {label}: {rec.message}")
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    finally:
+        progress.close()
+    pool.shutdown()
+    return SweepResult(out, [entries[k] for k in dict.fromkeys(keys)])

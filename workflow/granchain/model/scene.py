@@ -1,0 +1,172 @@
+"""A scene: every input of one run, as the user gave it, each checked on its own.
+
+The chain is vertical, grain 1 at the top, depth measured downward in grains.
+Contact ``n`` sits below grain ``n``; contact ``N`` presses on the fixed floor.
+Inputs are in the paper's program units (length 1e-5 m, mass 2.36e-5 kg,
+time 1.0102e-3 s, so ``g = 1``).
+
+A ``Scene`` holds inputs only and never changes itself, so
+``dataclasses.replace`` is always safe. Everything that follows from the
+inputs (statics, bounds, the error budget's choice, the schedule) is made by
+the pure function :func:`granchain.model.plan.plan`, which also holds the checks
+that involve several inputs.
+
+>>> from granchain import Scene, plan
+>>> s = Scene(grains=1000, v_impulse=1e-3)
+>>> round(float(plan(s).statics.overlaps[-1]), 4)  # floor contact, Eq. 4
+0.3149
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from . import budget
+from ..errors import InputError
+
+ENGINES = ("lammps", "reference")
+TABLE_STYLES = ("spline", "linear")
+TABLE_SPACINGS = ("rsq", "r")   # knots of the written table: even in r**2 or in r
+PAIRS = ("table", "lepton")     # tabulated contact, or the analytic expression
+MAX_P = 10.0                 # contact exponents beyond this overflow the tables
+MAX_GRAINS = 1_000_000
+MAX_SAMPLED = 10_000         # probes, snapshots
+MAGNITUDES = (1e-100, 1e100)  # eta, mass, diameter, gravity, v_impulse
+MIN_PROBES = 4               # a fit needs that many points (analysis.fits.MIN_POINTS)
+
+
+def _finite(name, value, *, positive=False, nonnegative=False, integer=False, span=None):
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InputError(name, value, "expected a number")
+    if not math.isfinite(value):
+        raise InputError(name, value, "expected a finite number")
+    if span is not None and value != 0 and not span[0] <= abs(value) <= span[1]:
+        raise InputError(name, value, f"expected a magnitude from {span[0]:g} to {span[1]:g}")
+    if integer and int(value) != value:
+        raise InputError(name, value, "expected a whole number")
+    if positive and not value > 0:
+        raise InputError(name, value, "expected a number > 0")
+    if nonnegative and not value >= 0:
+        raise InputError(name, value, "expected a number >= 0")
+
+
+def _choice(name, value, allowed):
+    if value not in allowed:
+        raise InputError(name, value, f"expected one of {', '.join(allowed)}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """Every input of one run of the vertical chain.
+
+    p, eta: contact law ``F = eta * delta**p``. mass, diameter: the equal grains.
+    gravity: ``g`` (0 is the horizontal chain). grains: ``N``, the chain's length
+    (``None`` with a ``depth``: just long enough for the floor's echo to stay
+    out of the measurement). v_impulse: velocity given to grain 1, downward.
+    timestep, duration, depth (deepest measured grain): ``None`` lets the plan
+    choose. probes: probe grains log-spaced over the fit range (a few more sit
+    above it). snapshots: whole-chain velocity snapshots, when the leading peak
+    is at log-spaced depths. table_points / table_style / table_spacing: the
+    LAMMPS table (``None`` chooses the length). pair: ``table`` or ``lepton``
+    (the analytic law, no table; slower). engine: ``lammps`` (cross-checked
+    against the reference) or ``reference`` alone. tolerance: the error budget,
+    relative error allowed on peak velocity; the plan picks the step, table and
+    sampling that meet it (see ``budget``). crosscheck_tolerance: the largest
+    allowed ``max|dv| / max|v|`` at a probe (``None``: the budget's engine
+    share). samples_per_period: probe samples per period of the top contact
+    (``None``: from the budget). compact_deck: write the deck with a contact
+    distance shorter than ``diameter`` (see ``engines.deck.layout``).
+    """
+
+    p: float = 1.5
+    eta: float = 5657.0
+    mass: float = 1.0
+    diameter: float = 100.0
+    gravity: float = 1.0
+    grains: int | None = 3000
+    v_impulse: float = 1e-3
+    timestep: float | None = None
+    duration: float | None = None
+    depth: int | None = None
+    probes: int = 24
+    snapshots: int = 32
+    table_points: int | None = None
+    table_style: str = "spline"
+    engine: str = "lammps"
+    crosscheck_tolerance: float | None = None
+    compact_deck: bool = True
+    tolerance: float = budget.TOLERANCE
+    samples_per_period: float | None = None
+    table_spacing: str = "rsq"
+    pair: str = "table"
+
+    def __post_init__(self):
+        _finite("tolerance", self.tolerance, positive=True)
+        if not 1e-9 <= self.tolerance <= 0.1:
+            raise InputError("tolerance", self.tolerance, "expected 1e-9 to 0.1")
+        if self.samples_per_period is not None:
+            _finite("samples_per_period", self.samples_per_period, positive=True)
+            if not 4 <= self.samples_per_period <= 10_000:
+                raise InputError("samples_per_period", self.samples_per_period,
+                                 "expected 4 to 10000")
+        _choice("table_spacing", self.table_spacing, TABLE_SPACINGS)
+        _choice("pair", self.pair, PAIRS)
+        _finite("p", self.p, positive=True)
+        if not 1.0 <= self.p <= MAX_P:
+            raise InputError("p", self.p, f"expected 1 <= p <= {MAX_P:g} (for p < 1 the contact "
+                                          "stiffness is unbounded at contact)")
+        for name in ("eta", "mass", "diameter"):
+            _finite(name, getattr(self, name), positive=True, span=MAGNITUDES)
+        _finite("gravity", self.gravity, nonnegative=True, span=MAGNITUDES)
+        if self.grains is not None:
+            _finite("grains", self.grains, positive=True, integer=True)
+            if self.grains > MAX_GRAINS:
+                raise InputError("grains", self.grains, f"expected at most {MAX_GRAINS}")
+        _finite("v_impulse", self.v_impulse, nonnegative=True, span=MAGNITUDES)
+        _finite("probes", self.probes, positive=True, integer=True)
+        if self.probes < MIN_PROBES:
+            raise InputError("probes", self.probes,
+                             f"expected at least {MIN_PROBES} (a fit needs that many points)")
+        if self.probes > MAX_SAMPLED:
+            raise InputError("probes", self.probes, f"expected at most {MAX_SAMPLED}")
+        _finite("snapshots", self.snapshots, nonnegative=True, integer=True)
+        if self.snapshots > MAX_SAMPLED:
+            raise InputError("snapshots", self.snapshots, f"expected at most {MAX_SAMPLED}")
+        if self.crosscheck_tolerance is not None:
+            _finite("crosscheck_tolerance", self.crosscheck_tolerance, positive=True)
+        _choice("engine", self.engine, ENGINES)
+        _choice("table_style", self.table_style, TABLE_STYLES)
+        if self.timestep is not None:
+            _finite("timestep", self.timestep, positive=True)
+        if self.duration is not None:
+            _finite("duration", self.duration, positive=True)
+        if self.table_points is not None:
+            _finite("table_points", self.table_points, integer=True)
+            if not 100 <= self.table_points <= 5_000_000:
+                raise InputError("table_points", self.table_points, "expected 100 to 5000000")
+        if self.depth is not None:
+            _finite("depth", self.depth, positive=True, integer=True)
+        if not isinstance(self.compact_deck, bool):
+            raise InputError("compact_deck", self.compact_deck, "expected true or false")
+
+    def replace(self, **changes) -> "Scene":
+        """A copy with some inputs changed (``dataclasses.replace``, checked again)."""
+        return dataclasses.replace(self, **changes)
+
+    def inputs(self) -> dict:
+        """The inputs as given, each in its field's type (a whole number given
+        for a float field is recorded as that float): the record of a run and
+        the part of a sweep's key that names it."""
+        out = {}
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if value is not None and not isinstance(value, (bool, str)):
+                value = int(value) if f.type in ("int", "int | None") else float(value)
+            out[f.name] = value
+        return out
+
+
+INTEGER_FIELDS = tuple(f.name for f in dataclasses.fields(Scene) if f.type in ("int", "int | None"))

@@ -1,0 +1,145 @@
+"""The record of one run: a frozen value with an explicit status.
+
+``status`` is one of ``STATUSES``:
+
+- ``ok``: both engines ran, the cross-check passed (or the reference ran
+  alone), everything was measured; published as the run folder;
+- ``crosscheck_failed``: LAMMPS and the reference disagree beyond the
+  tolerance; measured, but published as ``<out>.failed`` and not a result;
+- ``unstable``: a run-time guard stopped an engine (``failure`` says which,
+  where and why, and suggests a step); nothing measured, ``<out>.failed``;
+- ``engine_error``: an engine failed otherwise (LAMMPS's own message);
+  nothing measured, ``<out>.failed``.
+
+A record writes itself into its run folder as ``record.json`` and loads from
+there (``RunRecord.load``); sweeps, the paper's tables and the CLI read records,
+not dictionaries. ``probes`` holds the probe arrays of ``probes.npz`` (loaded on
+demand from a stored record); they are not part of ``record.json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import store
+from .engines import deck as _deck
+
+STATUSES = ("ok", "crosscheck_failed", "unstable", "engine_error")
+FILE = "record.json"
+PROBES = "probes.npz"
+
+
+@dataclasses.dataclass(frozen=True)
+class RunRecord:
+    """One run, whatever its outcome.
+
+    inputs: the scene's inputs as given; derived: what the plan and the deck
+    chose (as in ``scene.json``). exponents: per quantity ``{exponent, stderr,
+    systematic, fit_range}`` or None. crosscheck: ``status``,
+    ``max_rel_velocity_diff``, ``tolerance``, ``resolution``. timings:
+    ``engine_s``, ``reference_s``, ``overhead_s``, ``total_s``,
+    ``peak_memory_mb``. files: what the run folder holds, by role. failure: for
+    a failed run, ``kind`` and ``message`` (and for ``unstable`` the guard's
+    ``engine``, ``cause``, ``step``, ``suggested_timestep``).
+    """
+
+    status: str
+    out: Path | None
+    inputs: dict
+    derived: dict
+    exponents: dict = dataclasses.field(default_factory=dict)
+    theory_weak: dict = dataclasses.field(default_factory=dict)
+    crosscheck: dict = dataclasses.field(default_factory=dict)
+    timings: dict = dataclasses.field(default_factory=dict)
+    files: dict = dataclasses.field(default_factory=dict)
+    failure: dict | None = None
+    probes: dict | None = dataclasses.field(default=None, compare=False, repr=False)
+
+    def __post_init__(self):
+        if self.status not in STATUSES:
+            raise ValueError(f"status must be one of {', '.join(STATUSES)}, not {self.status!r}")
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def message(self) -> str | None:
+        """What went wrong, on one line (None for a run that is ok)."""
+        return None if self.failure is None else self.failure.get("message")
+
+    def summary(self) -> dict:
+        """The JSON object of ``granchain run --json``."""
+        out = {"status": self.status, "scene": {**self.inputs, "derived": self.derived},
+               "exponents": self.exponents, "theory_weak": self.theory_weak,
+               "crosscheck": self.crosscheck, "timings": self.timings, "files": self.files}
+        if self.failure is not None:
+            out["failure"] = self.failure
+        return out
+
+    def to_json(self) -> dict:
+        return {"status": self.status, "out": None if self.out is None else str(self.out),
+                **{k: v for k, v in self.summary().items() if k != "status"}}
+
+    def write(self, folder) -> None:
+        """``folder/record.json``, atomically."""
+        store.write_json(Path(folder) / FILE, self.to_json())
+
+    @classmethod
+    def load(cls, folder) -> "RunRecord":
+        """The record stored in ``folder`` (raises OSError or ValueError if it is
+        missing or is not a record)."""
+        folder = Path(folder)
+        doc = json.loads((folder / FILE).read_text())
+        scene = dict(doc["scene"])
+        derived = scene.pop("derived")
+        probes = None
+        if (folder / PROBES).exists():
+            with np.load(folder / PROBES) as z:
+                probes = {k: z[k] for k in z.files}
+        return cls(status=doc["status"], out=folder, inputs=scene, derived=derived,
+                   exponents=doc.get("exponents") or {}, theory_weak=doc.get("theory_weak") or {},
+                   crosscheck=doc.get("crosscheck") or {}, timings=doc.get("timings") or {},
+                   files=doc.get("files") or {}, failure=doc.get("failure"), probes=probes)
+
+    def with_out(self, out: Path) -> "RunRecord":
+        return dataclasses.replace(self, out=out)
+
+
+def derived(plan, lay) -> dict:
+    """Every value the plan (``model.plan``) and the deck's layout
+    (``engines.deck.layout``) chose, as a run records it in ``scene.json``."""
+    st, b, bu, sc = plan.statics, plan.bounds, plan.budget, plan.schedule
+    deck_record = _deck.record(plan, lay)
+    return {
+        "static_overlap_top": float(st.overlaps[0]),
+        "static_overlap_floor": float(st.overlaps[-1]),
+        "dynamic_overlap_bound": b.dynamic_overlap,
+        "table_overlap_range": [0.0, b.max_overlap],
+        "table_length": deck_record["table_length"],
+        "table_spacing_rsq": deck_record["table_spacing_rsq"],
+        "omega_max": b.omega_max,
+        "stability_limit": b.stability_limit,
+        "timestep": bu.timestep,
+        "timestep_chosen": bu.chosen,
+        "steps": sc.steps,
+        "run_time": sc.steps * bu.timestep,
+        "measured_depth": sc.measured_depth,
+        "echo_time_at_depth": sc.echo_time,
+        "probe_grains": sc.probe_grains.tolist(),
+        "fit_from": sc.fit_from,
+        "sample_every": bu.sample_every,
+        "sample_interval": bu.sample_every * bu.timestep,
+        "snapshot_steps": sc.snapshot_steps.tolist(),
+        "segment_ends": list(sc.segment_ends),
+        "simulated_grains": st.grains,
+        "deck_diameter": deck_record["deck_diameter"],
+        "deck_types": deck_record["deck_types"],
+        "deck_skin": deck_record["deck_skin"],
+        "crosscheck_tolerance": bu.crosscheck_tolerance,
+        "error_budget": bu.record(lay.table_length, b.signal_omega),
+    }
