@@ -40,7 +40,7 @@ def test_the_excess_energy_is_the_impulse_energy_at_the_start():
     # the deck's rounded equilibrium stores ~ulp-sized overlaps errors: B ~ k ulp**2, nothing
     pl = plan(Scene(grains=300, v_impulse=1e-3))
     psi, v = _start(pl)
-    assert energy.excess_energy(pl, psi, v) == pytest.approx(energy.impulse_energy(pl.scene),
+    assert energy.excess_energy(pl, psi, v) == pytest.approx(energy.impulse_energy(pl),
                                                              rel=1e-12)
 
 

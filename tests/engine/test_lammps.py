@@ -46,8 +46,11 @@ def test_weak_scene_matches_reference_and_files_are_complete(tmp_path):
     for name in pipeline.FILES.values():
         assert (out / name).exists(), name
     npz = np.load(out / "probes.npz")
-    assert set(npz.files) == {"time", "grain", "velocity", "displacement"}
-    assert npz["velocity"].shape == (len(npz["time"]), len(npz["grain"]))
+    assert set(npz.files) == {"time", "grain", "velocity", "displacement", "force"}
+    assert npz["velocity"].shape == npz["force"].shape == (len(npz["time"]), len(npz["grain"]))
+    # before the signal arrives a sensor reads its static load: the weight above, minus half its own
+    deep = -1
+    assert npz["force"][0, deep] == pytest.approx(npz["grain"][deep] - 0.5, rel=1e-9)
     scene = json.loads((out / "scene.json").read_text())
     assert scene["inputs"]["grains"] == 400 and scene["versions"]["lammps"]
     header = (out / "peaks.csv").read_text().splitlines()[0].split(",")
@@ -60,11 +63,13 @@ def test_dumps_are_read_at_full_precision(tmp_path):
     s = Scene(grains=100, duration=1.0)
     pl = plan(s)
     assert pipeline.run_scene(s, tmp_path / "r").status == "ok"
-    steps, v, d = dumps.read_probes(tmp_path / "r", pl)
+    steps, v, d, moved = dumps.read_probes(tmp_path / "r", pl)
     lines = (tmp_path / "r" / deck.PROBE_DUMP.format(k=0)).read_text().splitlines()
     k = lines.index("ITEM: ATOMS id x y z vz c_disp[3]")
     # the first frame's second probe, as written with 17 digits: parsed back exactly
-    fields = lines[k + 2].split()
+    second = str(int(pl.schedule.probe_grains[1]))
+    frame = lines[k + 1:k + 1 + len(deck.sensor_atoms(pl))]
+    fields = next(line.split() for line in frame if line.split()[0] == second)
     assert v[0, 1] == float(fields[4]) and d[0, 1] == float(fields[5])
     last = len(steps) - 1
     assert np.abs(v[last]).max() > 0 and v.dtype == np.float64

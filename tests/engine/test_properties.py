@@ -185,7 +185,7 @@ def test_every_deck_runs_in_lammps(pl, k):
     for _, frame in snapshots:
         assert np.array_equal(frame["id"], np.arange(1, short.grains + 1))
     _, start = probes[0]
-    ids = short.schedule.probe_grains
+    ids = deck.sensor_atoms(short)                  # every probe and its neighbours
     assert np.array_equal(start["id"], ids)
     # the start as the scene has it, exactly: the 17-digit dump reads back to the
     # same doubles, LAMMPS reads the data file's coordinates exactly and sets the

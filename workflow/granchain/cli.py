@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import re
 import sys
 from pathlib import Path
@@ -27,8 +26,11 @@ SCENE_FIELDS = {f.name for f in dataclasses.fields(Scene)}
 
 
 def flag(name: str) -> str:
-    """The command-line option of a library field or parameter."""
-    return name if name.startswith("-") else "--" + name.replace("_", "-")
+    """The command-line option of a library field or parameter (a scene file's
+    or a materials file's field, ``file: grains[2].diameter``, stays as it is)."""
+    if not re.fullmatch(r"[a-z][a-z_]*", name):
+        return name
+    return "--" + name.replace("_", "-")
 
 
 def flags_in(text: str) -> str:
@@ -55,16 +57,13 @@ class _Parser(argparse.ArgumentParser):
 def _number(text: str):
     """A number as typed: int when it is one, else float (NaN and inf included,
     so that the scene can refuse them by name)."""
+    from .model.inputs import number
     try:
-        return int(text)
-    except ValueError:
-        pass
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if math.isinf(value) and "inf" not in text.lower():
-        raise argparse.ArgumentTypeError(f"expected a number of magnitude below 1.8e308, got {text!r}")
+        value = number("", text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(f"{exc.allowed}, got {text!r}") from None
+    if isinstance(value, str):
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}")
     return value
 
 
@@ -92,23 +91,44 @@ OPTIONS = {   # scene field -> help
     "samples_per_period": "probe samples per period of the top contact (default: from the budget)",
     "crosscheck_tolerance": "largest allowed max|dv|/max|v| between LAMMPS and the reference "
                             "(default: the budget's engine share, 0.35 x tolerance)",
+    "precompression": "constant downward force on grain 1, part of the static state (default 0)",
 }
+UNITS_HELP = (" A dimensional value is in program units, or carries a unit ('8 mm', '0.5 m/s'); "
+              "once one does, every one must.")
 CHOICES = {   # scene field -> (choices, help)
     "engine": (ENGINES, "lammps (cross-checked against the reference) or reference alone"),
     "table_style": (TABLE_STYLES, "LAMMPS table interpolation (default spline)"),
     "table_spacing": (TABLE_SPACINGS, "knots of the written table, even in r**2 or in r (default rsq)"),
-    "pair": (PAIRS, "table (default) or lepton, the analytic law without a table (slower)"),
+    "pair": (PAIRS, "table (default); lepton, the analytic law without a table (slower); or "
+                    "granular, LAMMPS's own Hertz contact of beads of a material (pair_style "
+                    "granular hertz/material, units si)"),
 }
 
 
 # -- parent parsers: options several commands share ---------------------------
 
 def _scene_parent(axes: bool) -> argparse.ArgumentParser:
+    from .model.inputs import DIMENSIONAL
     parent = _Parser(add_help=False)
     for field, text in OPTIONS.items():
-        kind = str if axes else (_grains if field == "grains" else _number)
+        if axes:
+            kind = str
+        else:
+            kind = _grains if field == "grains" else (str if field in DIMENSIONAL else _number)
         parent.add_argument(flag(field), dest=field, type=kind, default=None,
                             help=text + (" ; a,b,c or lo:hi:n" if axes else ""))
+    if not axes:
+        parent.add_argument("--material", default=None,
+                            help="beads of this material (steel, stainless steel, brass, aluminium, "
+                                 "tungsten carbide, soda-lime glass, ptfe, nylon, or one of "
+                                 "--materials); with --diameter and --grains, in SI")
+        parent.add_argument("--floor", default=None,
+                            help="the floor under the last bead: a material, or rigid (default)")
+        parent.add_argument("--materials", default=None,
+                            help="a materials.toml that adds or overrides materials")
+        parent.add_argument("--scene", default=None,
+                            help="a scene file (TOML): the chain from the top, segment by segment "
+                                 "(docs/scene-files.md); other options override its fields")
     for field, (choices, text) in CHOICES.items():
         parent.add_argument(flag(field), dest=field, choices=choices, default=None, help=text)
     parent.add_argument("--literal-deck", action="store_true",
@@ -139,14 +159,20 @@ def _progress(args):
 # -- from options to library values -------------------------------------------
 
 def scene_from_args(args, axes: dict | None = None) -> Scene:
-    """The scene the options describe (checked field by field)."""
+    """The scene the options (or a scene file and the options) describe, checked
+    field by field; units and materials as ``model.inputs`` reads them."""
+    from .model import inputs
     given = {k: v for k, v in vars(args).items() if k in SCENE_FIELDS and v is not None}
-    if given.get("grains") == "auto":
-        given["grains"] = None
     if args.literal_deck:
         given["compact_deck"] = False
     given.update({k: v[0] for k, v in (axes or {}).items()})
-    return Scene(**given)
+    for extra in ("material", "floor"):
+        if getattr(args, extra, None) is not None:
+            given[extra] = getattr(args, extra)
+    materials = getattr(args, "materials", None)
+    if getattr(args, "scene", None) is not None:
+        return inputs.load_file(args.scene, overrides=given, materials_file=materials)
+    return inputs.scene(given, materials_file=materials)
 
 
 def prepared(scene: Scene):

@@ -5,7 +5,7 @@ Each function draws on ``ax`` (a new figure when None) and returns the Axes;
 API (``matplotlib.figure.Figure``), never through pyplot: nothing here touches
 the backend or pyplot's list of open figures, so the functions are safe to call
 from a notebook or a program that uses matplotlib itself. Units are the
-program units of the scene.
+run's output units (program units, or SI for a physical scene: ``units``).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ def _axes(ax, figsize=(6.4, 4.2)):
     return ax if ax is not None else figure(figsize).add_subplot()
 
 
-def snapshots(times, velocity, scene, ax=None, count: int = 5):
+def snapshots(times, velocity, scene, ax=None, count: int = 5, units: str = "program units"):
     """Fig. 1 style: grain velocity against depth at a few of the snapshot
     ``times`` (S,); ``velocity`` is (S, N)."""
     ax = _axes(ax)
@@ -32,7 +32,7 @@ def snapshots(times, velocity, scene, ax=None, count: int = 5):
     for k in np.unique(np.linspace(0, n - 1, min(count, n)).round().astype(int)) if n else []:
         ax.plot(depth, velocity[k], lw=0.8, label=f"t = {times[k]:.3g}")
     ax.set_xlabel("depth h (grains from the top)")
-    ax.set_ylabel("grain velocity v (program units, + down)")
+    ax.set_ylabel(f"grain velocity v ({units}, + down)")
     ax.set_title(f"p = {scene.p:g}, v_i = {scene.v_impulse:g}, N = {velocity.shape[1]}")
     if n:
         ax.legend(fontsize="small", frameon=False, loc="upper right")
@@ -53,7 +53,7 @@ def power_law(h, values, fit, label, ax=None, marker="o"):
     return ax
 
 
-def peaks(pk, fitted: dict, scene, ax=None):
+def peaks(pk, fitted: dict, scene, ax=None, units: str = "program units"):
     """Fig. 2 style: leading peaks of velocity and displacement against depth,
     log-log, with the fitted power laws over their fit ranges."""
     ax = _axes(ax)
@@ -62,7 +62,7 @@ def peaks(pk, fitted: dict, scene, ax=None):
                                        (pk.a_peak, "displacement", "leading displacement peak", "s")):
         power_law(h, values, fitted.get(key), label, ax=ax, marker=marker)
     ax.set_xlabel("depth h (grains)")
-    ax.set_ylabel("peak (program units)")
+    ax.set_ylabel(f"peak ({units})")
     ax.set_title(f"p = {scene.p:g}, v_i = {scene.v_impulse:g}")
     ax.legend(fontsize="small", frameon=False, loc="upper right")
     return ax

@@ -88,3 +88,19 @@ def compare(lammps: Trajectory, ref: Trajectory, v_impulse: float, tolerance: fl
             for g, r, vm, d, x, y in zip(lammps.grain, reached, vmax, dv, rel, rel_d)
         ],
     }
+
+
+def in_units(check: dict, units) -> dict:
+    """A verdict with its absolute velocities in SI for a physical scene (the
+    comparison itself is made in the run's units)."""
+    if units.system == "program":
+        return check
+    v = units.velocity
+    out = dict(check)
+    for key in ("noise_floor", "max_abs_velocity_lammps", "max_abs_snapshot_velocity_diff",
+                "max_abs_velocity_diff", "tolerance_abs"):
+        if out.get(key) is not None:
+            out[key] = out[key] * v
+    out["probes"] = [{**p, "max_abs_v": p["max_abs_v"] * v, "max_abs_dv": p["max_abs_dv"] * v}
+                     for p in check.get("probes", [])]
+    return out

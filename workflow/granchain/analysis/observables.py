@@ -235,6 +235,7 @@ def with_widths(peaks: Peaks, width_depth, width_grains) -> Peaks:
     width = np.full(len(peaks.grain), np.nan)
     if len(wd) >= 2:
         order = np.argsort(wd)
-        width = np.exp(np.interp(np.log(peaks.depth), np.log(wd[order]), np.log(ww[order]),
-                                 left=np.nan, right=np.nan))
+        deep = peaks.depth > 0                   # a striker (grain 0) has no depth to interpolate
+        width[deep] = np.exp(np.interp(np.log(peaks.depth[deep]), np.log(wd[order]),
+                                       np.log(ww[order]), left=np.nan, right=np.nan))
     return dataclasses.replace(peaks, width=width, width_depth=wd, width_grains=ww)

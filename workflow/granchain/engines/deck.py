@@ -43,6 +43,11 @@ COMPACT_SKIN = 0.1           # compact deck: neighbour skin / max_overlap
 # deck) that function is steep, so its knots must be close relative to r**2.
 RSQ_RELATIVE_SPACING = 1.0 / 400.0
 MAX_TABLE_POINTS = 2_000_000
+# a striker starts at zero overlap, r = D0' to the last bit, where LAMMPS's table
+# lookup may round past its last knot ("Pair distance > table outer cutoff"); a
+# chain of beads cuts its pairs off this fraction short of D0' (the force there
+# is eta (1e-9 D0')**1.5, nothing)
+CUTOFF_SHORTFALL = 1e-9
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -75,6 +80,20 @@ class Layout:
     skin: float
     positions: np.ndarray
     table_length: int
+    atom_types: tuple = ()         # type of atoms 1..N+1 (the floor's last)
+    type_masses: tuple = ()        # mass of types 1..T+1 (the floor's last)
+    classes: tuple = ()            # eta of each contact table (one table for equal grains)
+    pair_classes: tuple = ()       # ((type a, type b, class), ...) for every pair that touches
+
+    @property
+    def grain_types(self) -> int:
+        """Atom types of grains (the floor's type is one more)."""
+        return len(self.type_masses) - 1
+
+    @property
+    def start_overlaps(self) -> np.ndarray:
+        """The overlaps at t = 0 as LAMMPS computes them from the data file."""
+        return self.diameter - np.diff(self.positions)
 
     @property
     def largest_coordinate(self) -> float:
@@ -83,17 +102,42 @@ class Layout:
 
 def layout(plan: Plan) -> Layout:
     """The deck's geometry and table for ``plan`` (see Layout)."""
-    s, bounds = plan.scene, plan.bounds
+    s, bounds, st = plan.scene, plan.bounds, plan.statics
     with refusing_extremes(s):
-        d0 = min(s.diameter, COMPACT_DIAMETER * bounds.max_overlap) if s.compact_deck else s.diameter
-        types = COMPACT_TYPES if d0 < s.diameter else 1
-        skin = COMPACT_SKIN * bounds.max_overlap if types > 1 else 0.25 * d0
-        gaps = d0 - plan.statics.overlaps
+        diameter = float(np.min(st.diameters))
+        d0 = min(diameter, COMPACT_DIAMETER * bounds.max_overlap) if s.compact_deck else diameter
+        cycle = COMPACT_TYPES if d0 < diameter else 1
+        skin = COMPACT_SKIN * bounds.max_overlap if cycle > 1 else 0.25 * d0
+        gaps = d0 - st.start
         z = np.concatenate([[0.0], np.cumsum(gaps)])
         z = z - np.round(0.5 * z[-1])
         z.flags.writeable = False
-        return Layout(diameter=d0, types=types, skin=skin, positions=z,
-                      table_length=_table_length(plan, d0))
+        if s.chain is None:
+            # equal grains: types cycle 1..K down the chain, K + 1 is the floor; one table
+            types = [i % cycle + 1 for i in range(plan.grains)]
+            masses = [st.masses[0]] * (cycle + 1)
+            classes, floor_type = [float(st.etas[0])], cycle + 1
+        else:
+            # a grain's type: its species and its place in the cycle
+            kinds = s.chain.species()[0]
+            keys = list(dict.fromkeys((int(k), i % cycle) for i, k in enumerate(kinds)))
+            types = [keys.index((int(k), i % cycle)) + 1 for i, k in enumerate(kinds)]
+            masses = [0.0] * len(keys)
+            for i, t in enumerate(types):
+                masses[t - 1] = float(st.masses[i])
+            masses.append(float(st.masses[-1]))      # the floor never moves; any mass will do
+            classes = list(dict.fromkeys(float(e) for e in st.etas))
+            floor_type = len(keys) + 1
+        atoms = types + [floor_type]
+        pairs = {}
+        for i in range(len(types)):
+            a, b = sorted((atoms[i], atoms[i + 1]))
+            pairs[(a, b)] = classes.index(float(st.etas[i]))
+        return Layout(diameter=d0, types=floor_type - 1, skin=skin,
+                      positions=z, table_length=_table_length(plan, d0),
+                      atom_types=tuple(atoms), type_masses=tuple(float(m) for m in masses),
+                      classes=tuple(classes),
+                      pair_classes=tuple((a, b, c) for (a, b), c in pairs.items()))
 
 
 def _table_length(plan: Plan, d0: float) -> int:
@@ -164,7 +208,8 @@ def table_span(plan: Plan, lay: Layout, style: Style = TAILORED) -> tuple[float,
     return d0 - plan.bounds.max_overlap, lay.table_length, plan.scene.table_spacing.upper()
 
 
-def table_rows(plan: Plan, lay: Layout, style: Style = TAILORED) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def table_rows(plan: Plan, lay: Layout, style: Style = TAILORED,
+               eta: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Distances, energies and forces of the contact table, evenly spaced in r**2
     (or in r, with ``table_spacing="r"``).
 
@@ -181,52 +226,66 @@ def table_rows(plan: Plan, lay: Layout, style: Style = TAILORED) -> tuple[np.nda
         r = rlo + (d0 - rlo) * np.arange(n) / (n - 1)
     r[-1] = d0
     delta = d0 - r
-    s = plan.scene
-    return r, contact.energy(delta, s.eta, s.p), contact.force(delta, s.eta, s.p)
+    eta = lay.classes[0] if eta is None else eta
+    p = plan.scene.p
+    return r, contact.energy(delta, eta, p), contact.force(delta, eta, p)
+
+
+def table_keyword(k: int) -> str:
+    """The table section of contact class k (equal grains have only CONTACT)."""
+    return TABLE_KEYWORD if k == 0 else f"{TABLE_KEYWORD}_{k}"
 
 
 def table_text(plan: Plan, lay: Layout, style: Style = TAILORED) -> str:
-    r, e, f = table_rows(plan, lay, style)
-    d0, p, eta = lay.diameter, plan.scene.p, plan.scene.eta
+    """Every contact class's table, one section each (``table_keyword``)."""
+    d0, p = lay.diameter, plan.scene.p
     rlo, _, spacing = table_span(plan, lay, style)
-    fplo = -p * eta * (d0 - rlo) ** (p - 1.0)   # dF/dr at both ends (p >= 1)
-    fphi = -eta if p == 1.0 else 0.0
-    header = f"N {len(r)} {spacing} {fmt(rlo)} {fmt(d0)} FPRIME {fmt(fplo)} {fmt(fphi)}"
-    lines = [
-        "# granchain contact table: F = eta*(D0-r)^p, E = eta*(D0-r)^(p+1)/(p+1)",
-        f"# eta = {fmt(eta)}, p = {fmt(p)}, D0 = {fmt(d0)}",
-        "",
-        TABLE_KEYWORD,
-        header,
-        "",
-    ]
-    lines += [f"{i + 1} {fmt(ri)} {fmt(ei)} {fmt(fi)}" for i, (ri, ei, fi) in enumerate(zip(r, e, f))]
+    lines = []
+    for k, eta in enumerate(lay.classes):
+        r, e, f = table_rows(plan, lay, style, eta)
+        fplo = -p * eta * (d0 - rlo) ** (p - 1.0)   # dF/dr at both ends (p >= 1)
+        fphi = -eta if p == 1.0 else 0.0
+        header = f"N {len(r)} {spacing} {fmt(rlo)} {fmt(d0)} FPRIME {fmt(fplo)} {fmt(fphi)}"
+        if k == 0:
+            lines += ["# granchain contact table: F = eta*(D0-r)^p, E = eta*(D0-r)^(p+1)/(p+1)",
+                      f"# eta = {fmt(eta)}, p = {fmt(p)}, D0 = {fmt(d0)}"]
+        else:
+            lines += ["", f"# eta = {fmt(eta)}"]
+        lines += ["", table_keyword(k), header, ""]
+        lines += [f"{i + 1} {fmt(ri)} {fmt(ei)} {fmt(fi)}"
+                  for i, (ri, ei, fi) in enumerate(zip(r, e, f))]
     return "\n".join(lines) + "\n"
 
 
 def grain_type(plan: Plan, lay: Layout, atom: int) -> int:
     """Atom type of atom id ``atom`` (1-based); the floor is the last type."""
-    k = lay.types
-    return k + 1 if atom > plan.grains else (atom - 1) % k + 1
+    return lay.atom_types[atom - 1]
 
 
 def exclusions(plan: Plan, lay: Layout) -> list[tuple[int, int]]:
-    """Type pairs that never touch: not adjacent in the cycle, and the floor with
-    every type but the bottom grain's."""
-    k = lay.types
-    pairs = []
-    if k > 1:
-        pairs += [(i, j) for i in range(1, k + 1) for j in range(i + 1, k + 1)
-                  if min(j - i, k - (j - i)) >= 2]
-        bottom = grain_type(plan, lay, plan.grains)
-        pairs += [(t, k + 1) for t in range(1, k + 1) if t != bottom]
+    """Type pairs that never touch: for equal grains the types not adjacent in
+    the cycle, for other chains every pair of grain types that are never
+    neighbours; then the floor with every type but the bottom grain's."""
+    k = lay.grain_types
+    if k <= 1:
+        return []
+    floor = k + 1
+    if plan.scene.chain is None:
+        pairs = [(i, j) for i in range(1, k + 1) for j in range(i + 1, k + 1)
+                 if min(j - i, k - (j - i)) >= 2]
+    else:
+        touching = {(a, b) for a, b, _ in lay.pair_classes}
+        pairs = [(i, j) for i in range(1, k + 1) for j in range(i + 1, k + 1)
+                 if (i, j) not in touching]
+    bottom = lay.atom_types[-2]
+    pairs += [(t, floor) for t in range(1, k + 1) if t != bottom]
     return pairs
 
 
 def data_text(plan: Plan, lay: Layout) -> str:
     z = lay.positions
     d0 = lay.diameter
-    k = lay.types
+    k = lay.grain_types
     lines = [
         "granchain: grains 1..N at equilibrium (Eq. 4), atom N+1 is the floor",
         "",
@@ -239,12 +298,12 @@ def data_text(plan: Plan, lay: Layout) -> str:
         "",
         "Masses",
         "",
-        *[f"{t} {fmt(plan.scene.mass)}" for t in range(1, k + 2)],
+        *[f"{t} {fmt(m)}" for t, m in enumerate(lay.type_masses, start=1)],
         "",
         "Atoms # atomic",
         "",
     ]
-    lines += [f"{i + 1} {grain_type(plan, lay, i + 1)} 0 0 {fmt(zi)}" for i, zi in enumerate(z)]
+    lines += [f"{i + 1} {t} 0 0 {fmt(zi)}" for i, (t, zi) in enumerate(zip(lay.atom_types, z))]
     return "\n".join(lines) + "\n"
 
 
@@ -264,10 +323,18 @@ def schedule_text(steps: list[int], end: int) -> str:
     return "\n".join(str(int(x)) for x in [*steps, end + 1]) + "\n"
 
 
-def _segment_lines(plan: Plan, k: int, start: int, end: int, snaps: list[int]) -> list[str]:
+def sensor_atoms(plan: Plan) -> np.ndarray:
+    """Atom ids in the probe dump: every probe grain and its neighbours (the
+    contact forces a probe reads need their displacements)."""
+    ids = plan.statics.index(plan.schedule.probe_grains) + 1
+    around = np.concatenate([ids - 1, ids, ids + 1])
+    return np.unique(around[(around >= 1) & (around <= plan.grains)])
+
+
+def segment_lines(plan: Plan, k: int, start: int, end: int, snaps: list[int]) -> list[str]:
     lines = [
         f"# segment {k}: steps {start} to {end}",
-        f"dump            probes probes custom {plan.budget.sample_every} {PROBE_DUMP.format(k=k)} "
+        f"dump            probes sensors custom {plan.budget.sample_every} {PROBE_DUMP.format(k=k)} "
         "id x y z vz c_disp[3]",
         "dump_modify     probes sort id format float %.17g"
         + (f" delay {start + 1}" if start else ""),   # step `start` closed the last segment
@@ -288,21 +355,27 @@ def _segment_lines(plan: Plan, k: int, start: int, end: int, snaps: list[int]) -
 
 def _pair_lines(plan: Plan, lay: Layout, style: Style) -> list[str]:
     d0, scene = lay.diameter, plan.scene
+    others = [(a, b, c) for a, b, c in lay.pair_classes if c != 0]
     if scene.pair == "lepton":   # lepton takes the energy; the force is its derivative
-        law = f"{fmt(scene.eta / (scene.p + 1.0))}*({fmt(d0)}-r)^{fmt(scene.p + 1.0)}"
+        def law(eta):
+            return f"{fmt(eta / (scene.p + 1.0))}*({fmt(d0)}-r)^{fmt(scene.p + 1.0)}"
         return [f"pair_style      lepton {fmt(d0)}",
-                f'pair_coeff      * * "{law}"']
+                f'pair_coeff      * * "{law(lay.classes[0])}"',
+                *[f'pair_coeff      {a} {b} "{law(lay.classes[c])}"' for a, b, c in others]]
     _, n, _ = table_span(plan, lay, style)
     table_style = "linear" if style.generous_table else scene.table_style
+    cut = fmt(d0 if scene.chain is None else d0 * (1.0 - CUTOFF_SHORTFALL))
     return [f"pair_style      table {table_style} {n}",
-            f"pair_coeff      * * {TABLE} {TABLE_KEYWORD} {fmt(d0)}"]
+            f"pair_coeff      * * {TABLE} {TABLE_KEYWORD} {cut}",
+            *[f"pair_coeff      {a} {b} {TABLE} {table_keyword(c)} {cut}" for a, b, c in others]]
 
 
-def _extra_output(style: Style) -> list[str]:
+def _extra_output(plan: Plan, style: Style) -> list[str]:
+    pressed = " f_press" if plan.statics.precompression > 0.0 else ""
     lines = [
         "compute         ke all ke",
         "compute         pe all pe pair",
-        "thermo_style    custom step c_ke c_pe f_gravity",   # lammps.ENERGY_COLUMNS
+        f"thermo_style    custom step c_ke c_pe f_gravity{pressed}",   # lammps.ENERGY_COLUMNS
         "thermo_modify   norm no format float %.17g",
         f"thermo          {style.thermo_every}",
     ]
@@ -317,15 +390,35 @@ def setup_text(plan: Plan, lay: Layout, style: Style = TAILORED) -> str:
     """The deck up to its first run: atoms, contact, neighbours, fixes, step,
     output. Every ``run`` prints the total energy (kinetic, pair, gravity's
     field) at its first and last step, to 17 digits (see ``energy``)."""
-    scene = plan.scene
+    scene, st = plan.scene, plan.statics
     n = plan.grains
-    probes = " ".join(str(int(g)) for g in plan.schedule.probe_grains)
+    probes = " ".join(str(int(g)) for g in st.index(plan.schedule.probe_grains) + 1)
+    sensors = " ".join(str(int(a)) for a in sensor_atoms(plan))
     d0 = lay.diameter
-    weight = scene.mass * scene.gravity
+    equal = not isinstance(st.mass, np.ndarray)
+    if equal:
+        weight = st.mass * st.gravity
+        gravity = f"fix             gravity chain addforce 0.0 0.0 {fmt(weight)}"
+    else:          # the weight of each grain, m g, and its energy, from one field
+        gravity = f"fix             gravity chain gravity {fmt(st.gravity)} vector 0.0 0.0 1.0"
+    pressed = []
+    if st.precompression > 0.0:
+        pressed = [f"group           pressed id {int(st.index(1)) + 1}",
+                   f"fix             press pressed addforce 0.0 0.0 {fmt(st.precompression)}"]
+    if not isinstance(st.eta, np.ndarray) and equal:
+        described = f"eta = {fmt(st.eta)}, m = {fmt(st.mass)}"
+    elif not equal:
+        described = "eta per contact, m per type"
+    else:
+        described = f"eta per contact, m = {fmt(st.mass)}"
+    diameter = scene.diameter if st.units.system == "program" else float(np.min(st.diameters))
     lines = [
         "# granchain: vertical granular chain under gravity, impulse on the top grain",
-        f"# p = {fmt(scene.p)}, eta = {fmt(scene.eta)}, m = {fmt(scene.mass)}, "
-        f"D0 = {fmt(scene.diameter)}, g = {fmt(scene.gravity)}, N = {n}, v_i = {fmt(scene.v_impulse)}",
+        f"# p = {fmt(scene.p)}, {described}, "
+        f"D0 = {fmt(diameter)}, g = {fmt(st.gravity)}, N = {n}, v_i = {fmt(st.velocity)}",
+        *([] if st.units.system == "program" else [
+            f"# run units: length {fmt(st.units.length)} m, mass {fmt(st.units.mass)} kg, "
+            f"time {fmt(st.units.time)} s"]),
         "# z is depth: gravity and the impulse point along +z",
         f"# contact distance {fmt(d0)}: grain n is shifted by (n-1)*(D0 - {fmt(d0)}), which",
         "# leaves every overlap, force and velocity as they are and keeps coordinates small",
@@ -352,13 +445,15 @@ def setup_text(plan: Plan, lay: Layout, style: Style = TAILORED) -> str:
         f"group           chain id 1:{n}",   # atom {n + 1}, the floor, is never integrated
         "group           top id 1",
         f"group           probes id {probes}",
+        f"group           sensors id {sensors}",
         "fix             move chain nve",
-        f"fix             gravity chain addforce 0.0 0.0 {fmt(weight)}",
-        "compute         disp probes displace/atom",
-        f"velocity        top set 0.0 0.0 {fmt(scene.v_impulse)} units box",
+        gravity,
+        *pressed,
+        "compute         disp sensors displace/atom",
+        f"velocity        top set 0.0 0.0 {fmt(st.velocity)} units box",
         "",
         f"timestep        {fmt(plan.dt)}",
-        *_extra_output(style),
+        *_extra_output(plan, style),
         "",
     ]
     return "\n".join(lines)
@@ -368,7 +463,7 @@ def input_text(plan: Plan, lay: Layout, style: Style = TAILORED) -> str:
     lines = [setup_text(plan, lay, style)]
     start = 0
     for k, (end, snaps) in enumerate(zip(plan.schedule.segment_ends, segment_snapshots(plan))):
-        lines += _segment_lines(plan, k, start, end, snaps)
+        lines += segment_lines(plan, k, start, end, snaps)
         start = end
     return "\n".join(lines)
 
@@ -376,6 +471,9 @@ def input_text(plan: Plan, lay: Layout, style: Style = TAILORED) -> str:
 def build(plan: Plan, style: Style = TAILORED, lay: Layout | None = None) -> dict[str, str]:
     """Every file of the deck, by name."""
     lay = layout(plan) if lay is None else lay
+    if plan.scene.pair == "granular":
+        from . import granular
+        return granular.build_files(plan, lay)
     files = {INPUT: input_text(plan, lay, style), DATA: data_text(plan, lay)}
     if plan.scene.pair == "table":
         files[TABLE] = table_text(plan, lay, style)
@@ -414,7 +512,7 @@ def read_back(files: dict[str, str]) -> dict:
     ``p = q - 1``, ``eta = A q``), ``table_style`` and ``table_length`` (``pair_style
     table``'s style and N), ``table_knots`` and ``table_spacing`` (the table's own
     header: N and ``rsq`` or ``r``), ``probe_grains`` (``group probes``),
-    ``sample_every`` (the probe dump's interval), ``static_overlaps`` (contacts
+    ``sample_every`` (the probe dump's interval, over the probes and their neighbours), ``static_overlaps`` (contacts
     1..N, the floor's last: ``deck_diameter`` minus the differences of the data
     file's coordinates, which is what LAMMPS computes), ``steps`` (the sum of the
     ``run`` commands), ``diameter`` (see above). Table and lepton entries are
@@ -475,7 +573,7 @@ def read_back(files: dict[str, str]) -> dict:
     out["skin"] = float(neighbor[1])
     (probes,) = find("group", "probes", "id")
     out["probe_grains"] = np.array([int(x) for x in probes[3:]])
-    (dump,) = {tuple(w[:5]) for w in find("dump", "probes", "probes", "custom")}
+    (dump,) = {tuple(w[:5]) for w in find("dump", "probes", "sensors", "custom")}
     out["sample_every"] = int(dump[4])
     out["steps"] = sum(int(w[1]) for w in find("run"))
 

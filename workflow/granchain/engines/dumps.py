@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import deck, guard
-from .trajectory import Trajectory
+from .trajectory import Trajectory, contact_forces
 from ..errors import EngineError, StabilityError
 
 VELOCITY = "vz"
@@ -100,15 +100,29 @@ def _span(steps) -> str:
     return f"{len(steps)} frame{'s' * (len(steps) > 1)} (steps {steps[0]} to {steps[-1]})"
 
 
+def _scales(plan) -> tuple[float, float]:
+    """Velocity and length of the dumps in the run's units: the granular deck
+    writes SI, every other deck the run's units."""
+    if plan.scene.pair != "granular":
+        return 1.0, 1.0
+    u = plan.statics.units
+    return 1.0 / u.velocity, 1.0 / u.length
+
+
 def read_probe_segment(folder: Path, plan, k: int):
-    """Segment k's probe dump: (steps, velocity (T, P), displacement (T, P))."""
+    """Segment k's probe dump: (steps, velocity (T, P), displacement (T, P) of the
+    probes, displacement (T, S) of every sensor atom (``deck.sensor_atoms``))."""
+    sensors = deck.sensor_atoms(plan)
     steps, cols = read_columns(Path(folder) / deck.PROBE_DUMP.format(k=k),
-                               [VELOCITY, DISPLACEMENT], plan.schedule.probe_grains, plan)
+                               [VELOCITY, DISPLACEMENT], sensors, plan)
     want = expected_probe_steps(plan, k)
     if not np.array_equal(steps, want):
         raise EngineError(f"dump {deck.PROBE_DUMP.format(k=k)} holds {_span(steps)}, expected "
                           f"{_span(want)}; it is truncated or the run is incomplete")
-    return steps, cols[VELOCITY], cols[DISPLACEMENT]
+    probes = np.searchsorted(sensors, plan.statics.index(plan.schedule.probe_grains) + 1)
+    v, length = _scales(plan)
+    velocity, moved = cols[VELOCITY] * v, cols[DISPLACEMENT] * length
+    return steps, velocity[:, probes], moved[:, probes], moved
 
 
 def read_snapshot_segment(folder: Path, plan, k: int):
@@ -121,7 +135,7 @@ def read_snapshot_segment(folder: Path, plan, k: int):
     if list(steps) != want:
         raise EngineError(f"dump {deck.SNAPSHOT_DUMP.format(k=k)} holds {_span(steps)}, expected "
                           f"{_span(want)}; it is truncated or the run is incomplete")
-    return steps, cols[VELOCITY]
+    return steps, cols[VELOCITY] * _scales(plan)[0]
 
 
 def join(parts) -> tuple:
@@ -142,12 +156,14 @@ def read_snapshots(folder: Path, plan):
 
 def trajectory(plan, probes, snapshots) -> Trajectory:
     """A Trajectory from what read_probes and read_snapshots return."""
-    steps, velocity, displacement = probes
+    steps, velocity, displacement, moved = probes
     snap_steps, snap_v = snapshots
+    start = deck.layout(plan).start_overlaps
+    force = contact_forces(plan, start, deck.sensor_atoms(plan) - 1, moved)
     return Trajectory(time=steps * plan.dt, grain=plan.schedule.probe_grains.copy(),
                       velocity=velocity, displacement=displacement,
                       snapshot_time=np.asarray(snap_steps, dtype=float) * plan.dt,
-                      snapshot_velocity=snap_v)
+                      snapshot_velocity=snap_v, force=force)
 
 
 def read_run(folder: Path, plan) -> Trajectory:

@@ -60,7 +60,7 @@ class Guard:
         self.dt = plan.dt if dt is None else dt
         self.delta0 = plan.statics.overlaps
         self.max_overlap = plan.bounds.max_overlap
-        self.scale = energy.impulse_energy(plan.scene)
+        self.scale = energy.impulse_energy(plan)
         self.e0 = float(energy.excess_energy(plan, psi0, v0))
         self.worst = 0.0          # largest relative energy error seen
         self.last = np.nan        # (E - E0) / impulse energy at the last check, signed
@@ -99,7 +99,7 @@ def check_lammps_energy(plan, table_length, steps, totals, magnitudes,
     reference, same scheme and step, kept its energy (``reference_error``
     below the threshold), the step is not the cause: LAMMPS's contact table is."""
     scene = plan.scene
-    scale = energy.impulse_energy(scene)
+    scale = energy.impulse_energy(plan)
     record = {"threshold": ENERGY_THRESHOLD, "checks": int(len(totals))}
     if len(totals) == 0:
         return {**record, "status": "not recorded", "max_rel_error": None}

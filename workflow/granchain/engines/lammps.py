@@ -123,16 +123,16 @@ class Session:
     def scatter(self, name: str, values) -> None:
         self.lmp.scatter_atoms(name, 1, 3, values)
 
-    def energy(self, fix: str = "gravity", ke: str = "ke", pe: str = "pe") -> float:
-        """Total energy now: ``compute ke`` + ``compute pe pair`` + fix addforce's
-        scalar (their ids as the deck names them; energy must have been tallied
-        on this step, which a thermo output on it does)."""
+    def energy(self, fixes=("gravity",), ke: str = "ke", pe: str = "pe") -> float:
+        """Total energy now: ``compute ke`` + ``compute pe pair`` + the scalars of
+        the external fields ``fixes`` (their ids as the deck names them; energy
+        must have been tallied on this step, which a thermo output on it does)."""
         from lammps import LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR
         lmp = self.lmp
         k = lmp.extract_compute(ke, LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR)
         u = lmp.extract_compute(pe, LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR)
-        g = lmp.extract_fix(fix, LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR)
-        return float(k) + float(u) + float(g)
+        g = sum(float(lmp.extract_fix(f, LMP_STYLE_GLOBAL, LMP_TYPE_SCALAR)) for f in fixes)
+        return float(k) + float(u) + g
 
 
 def run_deck(folder: Path, input_name: str, log_name: str = "log.lammps") -> tuple[float, str]:
@@ -181,33 +181,41 @@ def run_lmp(folder: Path, input_name: str, ranks: int = 1,
 # magnitude (|ke| + |pe| + |gravity's|) are rounding, not dynamics (16 ulps;
 # measured: 2.4 ulps on the default 3000-grain chain)
 ROUNDING = 16 * float(np.finfo(float).eps)
-ENERGY_COLUMNS = ("Step", "c_ke", "c_pe", "f_gravity")   # thermo columns, as LAMMPS heads them
+# thermo columns, as LAMMPS heads them: kinetic, pair, and the energy of every
+# external field (gravity's, and a precompression's where there is one)
+ENERGY_COLUMNS = ("Step", "c_ke", "c_pe", "f_gravity")
+
+
+def _energy_header(words) -> bool:
+    return (tuple(words[:4]) == ENERGY_COLUMNS
+            and all(w.startswith("f_") for w in words[4:]))
 
 
 def read_log(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Steps, total energies and their magnitudes (``|ke| + |pe| + |gravity's|``)
+    """Steps, total energies and their magnitudes (``|ke| + |pe| + |fields'|``)
     from the thermo blocks of a LAMMPS log written by a granchain deck (columns
-    ``ENERGY_COLUMNS``); a step printed twice (the end of one run, the start of
-    the next) is kept once."""
+    ``ENERGY_COLUMNS`` and any further ``f_`` fields); a step printed twice (the
+    end of one run, the start of the next) is kept once."""
     steps, rows = [], []
-    inside = False
+    width = None
     with open(path, errors="replace") as fh:
         for line in fh:
             words = line.split()
-            if tuple(words) == ENERGY_COLUMNS:
-                inside = True
+            if _energy_header(words):
+                width = len(words) - 1
                 continue
-            if inside:
+            if width is not None:
                 try:
                     step, *values = (float(w) for w in words)
                 except ValueError:
-                    inside = False
+                    width = None
                     continue
-                if len(values) != len(ENERGY_COLUMNS) - 1:
-                    inside = False
+                if len(values) != width:
+                    width = None
                     continue
                 if not steps or int(step) != steps[-1]:
                     steps.append(int(step))
                     rows.append(values)
-    values = np.array(rows).reshape(len(rows), len(ENERGY_COLUMNS) - 1)
+    cols = len(rows[0]) if rows else len(ENERGY_COLUMNS) - 1
+    values = np.array(rows).reshape(len(rows), cols)
     return np.array(steps, dtype=np.int64), values.sum(axis=1), np.abs(values).sum(axis=1)

@@ -34,9 +34,10 @@ import time as _time
 
 import numpy as np
 
+from . import deck
 from .deck import Layout, layout
 from .guard import EVERY as GUARD_EVERY, Guard
-from .trajectory import Trajectory
+from .trajectory import Trajectory, contact_forces
 from ..model import contact, travel
 from ..model.energy import overlap_changes
 from ..model.plan import Plan
@@ -55,9 +56,15 @@ def initial_displacement(plan: Plan, lay: Layout | None = None) -> np.ndarray:
     return np.cumsum(ddelta[::-1])[::-1]
 
 
-def contact_excess(delta0: np.ndarray, eta: float, p: float):
+def _first(values, n):
+    """The first n entries of a per-contact or per-grain array; a number as it is."""
+    return values[:n] if isinstance(values, np.ndarray) else values
+
+
+def contact_excess(delta0: np.ndarray, eta, p: float):
     """A pure force function ``excess(dpsi, out)``: ``F(delta0 + dpsi) - F(delta0)``,
-    over the last axis (``dpsi`` may hold one chain per row).
+    over the last axis (``dpsi`` may hold one chain per row). ``eta``: one
+    number, or one per contact (a chain of different beads).
 
     ``F(delta0)`` is evaluated by the same arithmetic, so the excess is exactly
     zero at equilibrium: the static chain is balanced to the last bit.
@@ -89,7 +96,7 @@ def contact_excess(delta0: np.ndarray, eta: float, p: float):
         np.add(delta0[:n], dpsi, out=delta)
         np.maximum(delta, 0.0, out=delta)
         law(delta, out)
-        out *= eta
+        out *= _first(eta, n)
         out -= f0[:n]
         return out
     return excess
@@ -107,11 +114,12 @@ class ReferenceResult:
     energy_error: float | None = None   # largest |E - E0| / (m v_i**2 / 2) the guard saw
 
 
-def chain_acceleration(delta0: np.ndarray, eta: float, p: float, mass: float, floor: bool = True):
+def chain_acceleration(delta0: np.ndarray, eta, p: float, mass, floor: bool = True):
     """A pure function ``accel(psi, out, n=None) -> out``, the right side of Eq. 6 over m.
 
     ``delta0`` holds the static overlap of each contact: N of them with a fixed
     floor under the last grain (``psi_{N+1} = 0``), N - 1 for a free chain.
+    ``eta`` (per contact) and ``mass`` (per grain) are numbers or arrays.
     ``psi`` is (N,) or (B, N), one chain per row. With ``n`` only grains
     ``1..n`` are computed, grain n + 1 held where it is (``out[..., n:]`` is
     left as it was).
@@ -140,15 +148,15 @@ def chain_acceleration(delta0: np.ndarray, eta: float, p: float, mass: float, fl
         np.subtract(e[..., :n - 1], e[..., 1:n], out=o[..., 1:n])
         if n == full and not floor:
             o[..., -1] = e[..., full - 2]
-        o *= inv_m
+        o *= _first(inv_m, n)
         return out
     return accel
 
 
 def acceleration_function(plan: Plan):
     """``chain_acceleration`` for the plan's chain on its floor."""
-    s = plan.scene
-    return chain_acceleration(plan.statics.overlaps, s.eta, s.p, s.mass)
+    st = plan.statics
+    return chain_acceleration(st.overlaps, st.eta, plan.scene.p, st.mass)
 
 
 def step_verlet(psi, v, a, accel, dt, n=None):
@@ -208,13 +216,13 @@ WINDOW_EVERY = 64            # steps between window updates
 
 def initial_jerk(plan: Plan, psi, v) -> np.ndarray:
     """da/dt at t = 0: each contact's stiffness times its rate of compression."""
-    scene = plan.scene
-    k = contact.stiffness(plan.statics.overlaps + overlap_changes(psi), scene.eta, scene.p)
+    st = plan.statics
+    k = contact.stiffness(st.overlaps + overlap_changes(psi), st.eta, plan.scene.p)
     rate = k * overlap_changes(v)
     jerk = np.empty_like(psi)
     jerk[..., 0] = -rate[..., 0]
     jerk[..., 1:] = rate[..., :-1] - rate[..., 1:]
-    return jerk / scene.mass
+    return jerk / st.mass
 
 
 def window_sizes(plan: Plan, steps: int) -> np.ndarray:
@@ -233,7 +241,7 @@ def initial_state(plans) -> tuple[np.ndarray, np.ndarray]:
     its impulse."""
     psi = np.array([initial_displacement(pl) for pl in plans])
     v = np.zeros_like(psi)
-    v[:, 0] = [pl.scene.v_impulse for pl in plans]
+    v[:, 0] = [pl.statics.velocity for pl in plans]
     return psi, v
 
 
@@ -274,13 +282,14 @@ def integrate(state, dt: float, steps: int, observe, sizes=None) -> int:
 
 def _check_batch(plans):
     def chain(pl):
-        s = pl.scene
-        return {"p": s.p, "eta": s.eta, "mass": s.mass, "gravity": s.gravity,
-                "grains": pl.grains, "dt": pl.dt, "compact_deck": s.compact_deck}
+        s, st = pl.scene, pl.statics
+        return {"p": s.p, "eta": st.etas, "mass": st.masses, "gravity": st.gravity,
+                "grains": pl.grains, "dt": pl.dt, "compact_deck": s.compact_deck,
+                "static overlaps": st.overlaps}
     first = chain(plans[0])
     for pl in plans[1:]:
         for k, value in chain(pl).items():
-            if value != first[k]:
+            if not np.array_equal(value, first[k]):
                 raise ValueError(f"scenes of a batch must agree on {k}")
 
 
@@ -298,10 +307,14 @@ class _Recorder:
 
     def __init__(self, plan: Plan, steps: int, psi0: np.ndarray, v0: np.ndarray):
         self.plan, self.steps = plan, steps
-        self.probes = plan.schedule.probe_grains - 1
+        self.probes = plan.statics.index(plan.schedule.probe_grains)
+        self.sensors = deck.sensor_atoms(plan) - 1
         self.every = plan.budget.sample_every
         n = steps // self.every + 1
         self.vel, self.disp = np.empty((n, len(self.probes))), np.empty((n, len(self.probes)))
+        self.moved = np.empty((n, len(self.sensors)))
+        self.sensor0 = psi0[self.sensors].copy()
+        self.moved[0] = 0.0
         self.snap_steps = [int(x) for x in plan.schedule.snapshot_steps if x <= steps]
         self.snaps = np.empty((len(self.snap_steps), plan.grains))
         self.psi0 = psi0[self.probes].copy()
@@ -313,6 +326,7 @@ class _Recorder:
         if step % self.every == 0:
             self.vel[self.k] = v[self.probes]
             self.disp[self.k] = psi[self.probes] - self.psi0
+            self.moved[self.k] = psi[self.sensors] - self.sensor0
             self.k += 1
         if self.s < len(self.snap_steps) and step == self.snap_steps[self.s]:
             self.snaps[self.s] = v
@@ -322,11 +336,13 @@ class _Recorder:
 
     def trajectory(self) -> Trajectory:
         dt = self.plan.dt
+        start = layout(self.plan).start_overlaps
         return Trajectory(time=np.arange(len(self.vel)) * self.every * dt,
                           grain=self.plan.schedule.probe_grains.copy(), velocity=self.vel,
                           displacement=self.disp,
                           snapshot_time=np.array(self.snap_steps, dtype=float) * dt,
-                          snapshot_velocity=self.snaps)
+                          snapshot_velocity=self.snaps,
+                          force=contact_forces(self.plan, start, self.sensors, self.moved))
 
 
 def run_batch(plans, steps=None, scheme: str = "verlet",
@@ -342,8 +358,8 @@ def run_batch(plans, steps=None, scheme: str = "verlet",
     dt = first.dt
     state = start(plans, scheme, dt)
     psi, v = state[1], state[2]
-    fastest = max(plans, key=lambda pl: pl.scene.v_impulse)
-    sizes = window_sizes(fastest, total) if window and first.scene.gravity > 0 else None
+    fastest = max(plans, key=lambda pl: pl.statics.velocity)
+    sizes = window_sizes(fastest, total) if window and first.statics.gravity > 0 else None
     recorders = [_Recorder(pl, c, psi[j], v[j]) for j, (pl, c) in enumerate(zip(plans, counts))]
     guards = [Guard(pl, psi[j], v[j]) for j, pl in enumerate(plans)] if guard else []
 

@@ -108,19 +108,20 @@ class LammpsTrials:
         every ``record_every`` steps and at the end."""
         self._restore()
         session = self.session
-        scale = energy.impulse_energy(self.plan.scene)
+        scale = energy.impulse_energy(self.plan)
         record, worst, done = [], 0.0, 0
         try:
             session.command("reset_timestep 0")
             session.command(f"timestep {deck.fmt(dt)}")
             session.command(f"thermo {record_every}")
             session.command("run 0 post no")       # neighbours from the restored positions; E(0)
-            e0 = session.energy()
+            fixes = ("gravity", "press") if self.plan.statics.precompression > 0 else ("gravity",)
+            e0 = session.energy(fixes)
             while done < steps:
                 chunk = min(record_every, steps - done)
                 session.command(f"run {chunk} pre no post no")
                 done += chunk
-                err = (session.energy() - e0) / scale
+                err = (session.energy(fixes) - e0) / scale
                 record.append((done, err))
                 if math.isfinite(err):
                     worst = max(worst, abs(err))

@@ -1,9 +1,11 @@
 """What an engine run leaves behind: probe time series and whole-chain snapshots.
 
-All arrays are float64, positive downward, in the scene's units.
-``velocity`` and ``displacement`` are (T, P): sample time by probe; the
-displacement is from equilibrium (psi of Eq. 5). Snapshots are (S, N) grain
-velocities of the whole chain at ``snapshot_time``.
+All arrays are float64, positive downward, in the run's units (``plan.statics.units``).
+``velocity``, ``displacement`` and ``force`` are (T, P): sample time by probe;
+the displacement is from equilibrium (psi of Eq. 5), the force is what a sensor
+bead reads, the mean of the grain's two contact forces (``contact_forces``).
+Snapshots are (S, N) grain velocities of the whole chain at ``snapshot_time``.
+``in_units`` converts to SI for a physical scene.
 """
 
 from __future__ import annotations
@@ -16,27 +18,71 @@ import numpy as np
 @dataclasses.dataclass
 class Trajectory:
     time: np.ndarray              # (T,)
-    grain: np.ndarray             # (P,) 1-based from the top
+    grain: np.ndarray             # (P,) grain numbers (1 from the top; a striker is 0)
     velocity: np.ndarray          # (T, P)
     displacement: np.ndarray      # (T, P)
     snapshot_time: np.ndarray     # (S,)
     snapshot_velocity: np.ndarray  # (S, N)
+    force: np.ndarray | None = None   # (T, P)
 
     def __post_init__(self):
         t, p = len(self.time), len(self.grain)
-        for name in ("velocity", "displacement"):
-            shape = getattr(self, name).shape
-            if shape != (t, p):
-                raise ValueError(f"{name} has shape {shape}, expected {(t, p)}")
+        for name in ("velocity", "displacement", "force"):
+            value = getattr(self, name)
+            if value is not None and value.shape != (t, p):
+                raise ValueError(f"{name} has shape {value.shape}, expected {(t, p)}")
         if self.snapshot_velocity.shape[0] != len(self.snapshot_time):
             raise ValueError("snapshot_velocity and snapshot_time disagree in length")
 
+    def in_units(self, units) -> "Trajectory":
+        """The same trajectory in SI when ``units`` (``model.units.Units``) is a
+        physical system; as it is for program units."""
+        if units.system == "program":
+            return self
+        return Trajectory(time=self.time * units.time, grain=self.grain,
+                          velocity=self.velocity * units.velocity,
+                          displacement=self.displacement * units.length,
+                          snapshot_time=self.snapshot_time * units.time,
+                          snapshot_velocity=self.snapshot_velocity * units.velocity,
+                          force=None if self.force is None else self.force * units.force)
+
     def probes_npz(self) -> dict:
         """The arrays of ``probes.npz``."""
-        return {"time": self.time, "grain": self.grain, "velocity": self.velocity,
-                "displacement": self.displacement}
+        out = {"time": self.time, "grain": self.grain, "velocity": self.velocity,
+               "displacement": self.displacement}
+        if self.force is not None:
+            out["force"] = self.force
+        return out
 
     def snapshots_npz(self) -> dict:
         """The arrays of ``snapshots.npz``: ``time`` (S,), ``velocity`` (S, N) of
-        grains 1..N."""
+        the integrated grains (the striker first, if any)."""
         return {"time": self.snapshot_time, "velocity": self.snapshot_velocity}
+
+
+def contact_forces(plan, start_overlaps, sensors, moved) -> np.ndarray:
+    """The force a sensor bead reads at every probe, (T, P): the mean of the
+    contact forces above and below it, ``eta_c delta_c**p`` (zero for an open
+    contact). ``start_overlaps`` (N,) are the deck's overlaps at t = 0,
+    ``sensors`` the 0-based indices of the grains whose displacement from the
+    start ``moved`` (T, S) holds (every probe and its neighbours). Above the
+    chain's top grain is the precompression's push (a striker is a contact)."""
+    st, p = plan.statics, plan.scene.p
+    column = {int(i): k for k, i in enumerate(sensors)}
+    etas = np.asarray(st.etas, float)
+    last = st.grains - 1
+
+    def u(i):
+        return 0.0 if i > last else moved[:, column[i]]     # the floor never moves
+
+    def below(i):
+        delta = start_overlaps[i] + u(i) - u(i + 1)
+        return etas[i] * np.maximum(delta, 0.0) ** p
+
+    out = []
+    for i in st.index(plan.schedule.probe_grains):
+        i = int(i)
+        above = below(i - 1) if i > 0 else np.full(moved.shape[0], st.precompression
+                                                    if st.first_grain == 1 else 0.0)
+        out.append(0.5 * (above + below(i)))
+    return np.stack(out, axis=1) if out else np.zeros((moved.shape[0], 0))

@@ -135,34 +135,69 @@ def _run_engines(plan: Plan, lay: deck.Layout, folder: Path, progress):
     if failure is not None:
         raise failure
     if thread is not None:
-        energy_record = guard.check_lammps_energy(plan, lay.table_length,
-                                                  *lammps.read_log(folder / deck.LOG),
-                                                  reference_error=ref.energy_error)
+        if plan.scene.pair == "granular":
+            energy_record = {"status": "not recorded", "max_rel_error": None,
+                             "reason": "pair granular tallies no contact energy"}
+        else:
+            energy_record = guard.check_lammps_energy(plan, lay.table_length,
+                                                      *lammps.read_log(folder / deck.LOG),
+                                                      reference_error=ref.energy_error)
         progress("reading the last dumps")
         traj = reader.finish()
     return ref, traj, outcome.get("engine_s", 0.0), outcome.get("version"), energy_record
 
 
+def units_record(plan: Plan) -> dict:
+    """The unit of every output (``scene.json`` ``units``): SI for a physical
+    scene, the run's program units otherwise, with their scales."""
+    u = plan.statics.units
+    si = u.system == "si"
+    unit = {"time": "s" if si else "program time", "velocity": "m/s" if si else "program velocity",
+            "length": "m" if si else "program length", "force": "N" if si else "program force"}
+    return {**u.record(), "columns": {
+        "probes.npz": {"time": unit["time"], "grain": "grain number (0 is a striker)",
+                       "velocity": unit["velocity"], "displacement": unit["length"],
+                       "force": unit["force"]},
+        "snapshots.npz": {"time": unit["time"], "velocity": unit["velocity"]},
+        "peaks.csv": {"grain": "grain number", "depth": "grains", "v_peak": unit["velocity"],
+                      "t_peak": unit["time"], "a_peak": unit["length"], "t_arrival": unit["time"],
+                      "rise_time": unit["time"], "speed": f"grains per {unit['time']}",
+                      "width": "grains", "v_peak2": unit["velocity"], "a_peak2": unit["length"]},
+        "fit.json": {"exponent": "of depth in grains", "prefactor": "the quantity's unit"},
+        "crosscheck.json": {"max_abs_v": unit["velocity"], "max_abs_dv": unit["velocity"],
+                            "noise_floor": unit["velocity"], "others": "relative"}}}
+
+
+def _impulse_velocity(plan: Plan) -> float:
+    """The first grain's velocity at t = 0 in the output's units."""
+    u = plan.statics.units
+    return plan.statics.velocity * (u.velocity if u.system == "si" else 1.0)
+
+
 def _analyse(plan: Plan, lay: deck.Layout, tmp: Path, ref, traj, progress):
-    """Peaks, fits and the cross-check of the run's trajectory; both figures drawn."""
+    """The cross-check (in the run's units), then peaks, fits and both figures
+    (in the output's units)."""
     traj = ref.trajectory if traj is None else traj
-    v_impulse = plan.scene.v_impulse
-    plots.save(plots.snapshots(traj.snapshot_time, traj.snapshot_velocity, plan.scene),
-               tmp / FILES["snapshots_png"])
-    peaks = observables.measure_probes(traj.time, traj.grain, traj.velocity, traj.displacement,
-                                       v_impulse)
-    progress("fits and plots")
-    # Fig. 2 needs velocity and displacement fits only (milliseconds; refitted with widths below)
-    plots.save(plots.peaks(peaks, fits.fit_peaks(peaks, plan), plan.scene), tmp / FILES["peaks_png"])
-    peaks = observables.with_widths(peaks, *observables.snapshot_widths(traj.snapshot_velocity,
-                                                                       v_impulse))
     if plan.scene.engine == "lammps":
-        check = crosscheck.compare(traj, ref.trajectory, v_impulse,
+        check = crosscheck.compare(traj, ref.trajectory, plan.statics.velocity,
                                    plan.budget.crosscheck_tolerance,
                                    crosscheck.rounding_floor(plan, lay))
+        check = crosscheck.in_units(check, plan.statics.units)
     else:
         check = {"status": "not run", "max_rel_velocity_diff": None,
                  "reason": "engine is the reference integrator"}
+    u = plan.statics.units
+    traj = traj.in_units(u)
+    label = "SI" if u.system == "si" else "program units"
+    v0 = _impulse_velocity(plan)
+    plots.save(plots.snapshots(traj.snapshot_time, traj.snapshot_velocity, plan.scene, units=label),
+               tmp / FILES["snapshots_png"])
+    peaks = observables.measure_probes(traj.time, traj.grain, traj.velocity, traj.displacement, v0)
+    progress("fits and plots")
+    # Fig. 2 needs velocity and displacement fits only (milliseconds; refitted with widths below)
+    plots.save(plots.peaks(peaks, fits.fit_peaks(peaks, plan), plan.scene, units=label),
+               tmp / FILES["peaks_png"])
+    peaks = observables.with_widths(peaks, *observables.snapshot_widths(traj.snapshot_velocity, v0))
     return traj, peaks, check
 
 
@@ -181,7 +216,8 @@ def _record_failure(plan: Plan, lay, tmp: Path, out: Path, exc: EngineError,
     timings = {"total_s": time.perf_counter() - t_start}
     store.write_json(tmp / FILES["scene"], {
         "status": status, "failure": failure,
-        "inputs": plan.scene.inputs(), "derived": derived, "versions": versions(None),
+        "inputs": plan.scene.inputs(), "derived": derived, "units": units_record(plan),
+        "versions": versions(None),
         "git_commit": git_commit(), "timings": timings,
     })
     rec = record.RunRecord(status=status, out=target, inputs=plan.scene.inputs(), derived=derived,
@@ -239,6 +275,7 @@ def run_scene(scene: Scene | Plan, out, progress=lambda msg: None,
                    "peak_memory_mb": peak_memory_mb()}
         store.write_json(tmp / FILES["scene"], {
             "status": status, "inputs": scene.inputs(), "derived": derived,
+            "units": units_record(plan),
             "versions": versions(lammps_version), "git_commit": git_commit(),
             "timings": timings,
             "reference": {"steps": plan.steps,

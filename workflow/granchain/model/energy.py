@@ -52,12 +52,18 @@ def overlap_changes(psi) -> np.ndarray:
 
 def excess_energy(plan, psi, v) -> np.ndarray:
     """E - E_static of chains in displacement form: ``psi`` and ``v`` are (N,) or (B, N)."""
-    s = plan.scene
+    st = plan.statics
     d = overlap_changes(psi)
-    contact = contact_excess_energy(plan.statics.overlaps, d, s.eta, s.p).sum(axis=-1)
-    return 0.5 * s.mass * np.sum(np.asarray(v, float) ** 2, axis=-1) + contact
+    contact = contact_excess_energy(st.overlaps, d, st.eta, plan.scene.p).sum(axis=-1)
+    v = np.asarray(v, float)
+    if isinstance(st.mass, np.ndarray):
+        kinetic = 0.5 * np.sum(st.mass * v ** 2, axis=-1)
+    else:
+        kinetic = 0.5 * st.mass * np.sum(v ** 2, axis=-1)
+    return kinetic + contact
 
 
-def impulse_energy(scene) -> float:
-    """The energy the impulse puts in, the scale of every energy error."""
-    return 0.5 * scene.mass * scene.v_impulse ** 2
+def impulse_energy(plan) -> float:
+    """The energy the impulse (or the striker) puts in above the static chain, the
+    scale of every energy error (``plan.bounds.impulse_energy``)."""
+    return plan.bounds.impulse_energy

@@ -31,9 +31,11 @@ import math
 
 import numpy as np
 
-from . import budget, contact
+from . import budget, contact, energy
+from .chain import HERTZ_P
 from .scene import MAX_GRAINS, Scene
 from .travel import Travel
+from .units import PROGRAM, Units, for_chain
 from ..errors import InputError
 
 # Table (at the budget's reference tolerance, see budget.table_factor): overlap
@@ -82,18 +84,50 @@ def _frozen_array(values, dtype=float) -> np.ndarray:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Statics(_Value):
-    """The chain at rest: ``grains`` N and the equilibrium overlap of contacts
-    1..N (the floor's last), ``(m g n / eta)**(1/p)`` (Eq. 4)."""
+    """The chain as it is integrated, in the run's own units (``units``).
+
+    grains: how many grains are integrated (a striker included); first_grain:
+    the grain number of the first of them (0 with a striker, else 1).
+    masses (grains,) and etas (grains,): each grain's mass and the constant of
+    the contact below it (the floor's last); ``mass`` and ``eta`` are the same
+    as one number where all are equal. gravity, precompression (a force on
+    grain 1) and velocity (of the first integrated grain at t = 0). overlaps:
+    the static equilibrium, contact n carrying the precompression and the
+    weight of every grain above it, ``((F0 + g sum m) / eta_n)**(1/p)`` (Eq. 4);
+    start: the overlaps at t = 0 (the same, but for a striker at zero overlap
+    on a chain in equilibrium without it).
+    """
 
     grains: int
     overlaps: np.ndarray
+    first_grain: int = 1
+    masses: np.ndarray = None
+    etas: np.ndarray = None
+    mass: object = None
+    eta: object = None
+    gravity: float = 0.0
+    precompression: float = 0.0
+    velocity: float = 0.0
+    start: np.ndarray = None
+    units: Units = PROGRAM
+    diameters: np.ndarray = None
+
+    @property
+    def last_grain(self) -> int:
+        """The deepest grain's number (N)."""
+        return self.grains - 1 + self.first_grain
+
+    def index(self, grain) -> np.ndarray:
+        """Array index of grain numbers."""
+        return np.asarray(grain) - self.first_grain
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Bounds(_Value):
     """Bounds on the dynamics.
 
-    dynamic_overlap: rigorous bound on any contact's extra compression (and
+    impulse_energy: the energy above the static chain the impulse (or the
+    striker) puts in, conserved by the exact dynamics. dynamic_overlap: rigorous bound on any contact's extra compression (and
     extension), ``contact.max_dynamic_overlap``. max_overlap: the largest
     overlap the table covers, floor contact plus that bound, with
     ``TABLE_MARGIN``. omega_max: ``2 sqrt(k/m)`` at the stiffest reachable
@@ -105,6 +139,7 @@ class Bounds(_Value):
     impulse's overlap bound exceeds even the floor's static overlap.
     """
 
+    impulse_energy: float
     dynamic_overlap: float
     max_overlap: float
     omega_max: float
@@ -208,18 +243,95 @@ def plan(scene: Scene) -> Plan:
     the inputs together allow no valid run."""
     if not isinstance(scene, Scene):
         raise TypeError(f"plan() takes a Scene, not {type(scene).__name__}")
-    grains = scene.grains
+    chain = scene.chain
+    if chain is not None:
+        if scene.units != "si":
+            raise InputError("units", scene.units, "a chain of real beads is given in SI: units si")
+        if scene.p != HERTZ_P:
+            raise InputError("p", scene.p, "beads touch by Hertz's law, p = 1.5")
+        if scene.grains is not None:
+            raise InputError("grains", scene.grains, "a chain of beads counts its own grains; "
+                                                     "give it none")
+        if chain.striker is not None and scene.v_impulse != 0.0:
+            raise InputError("v_impulse", scene.v_impulse,
+                             "a striker carries the impulse; give no impulse beside it")
+        if not scene.compact_deck and len(chain.species()[1]) > 1:
+            raise InputError("compact_deck", False, "the literal deck takes equal grains only")
+        grains = chain.count
+    else:
+        grains = scene.grains
+    if scene.pair == "granular" and chain is None:
+        raise InputError("pair", "granular", "LAMMPS's granular Hertz contact needs beads of a "
+                                             "material (a chain)")
     if grains is None:
         if scene.depth is None:
             raise InputError("grains", "auto", "a chain chosen from the depth needs a depth")
         grains = chain_length(scene)
-    if scene.gravity == 0.0 and scene.v_impulse == 0.0:
+    striker = chain is not None and chain.striker is not None
+    if scene.gravity == 0.0 and scene.v_impulse == 0.0 and not striker:
         raise InputError("v_impulse", scene.v_impulse,
                          "a horizontal chain (gravity 0) needs an impulse > 0")
     if scene.depth is not None and scene.depth > grains:
         raise InputError("depth", scene.depth, f"expected at most grains = {grains}")
     with refusing_extremes(scene):
-        return _plan(scene, int(grains))
+        return _plan(scene, _statics(scene, int(grains)))
+
+
+def _collapse(values: np.ndarray):
+    """One number where every value is the same (the arithmetic is then that of
+    equal grains, to the bit), else the read-only array."""
+    return float(values[0]) if np.all(values == values[0]) else values
+
+
+def _statics(s: Scene, grains: int) -> Statics:
+    """The chain in the units it is integrated in."""
+    chain = s.chain
+    if chain is None:
+        if s.units == "si":
+            units = for_chain(s.diameter, s.mass, s.gravity, s.eta, s.p)
+            mass, eta = s.mass / units.mass, s.eta / units.scale_p(s.p)
+            diameters = np.full(grains, s.diameter / units.length)
+        else:
+            units, mass, eta = PROGRAM, s.mass, s.eta
+            diameters = np.full(grains, float(s.diameter))
+        masses, etas = np.full(grains, float(mass)), np.full(grains, float(eta))
+        first = 1
+    else:
+        d, _ = chain.beads()
+        m_si, eta_si = chain.masses(), chain.etas()
+        top = 1 if chain.striker is not None else 0
+        units = for_chain(float(d[0]), float(m_si[top]), s.gravity, float(eta_si[top]), s.p)
+        masses, etas = m_si / units.mass, eta_si / units.scale_p(s.p)
+        if chain.striker is not None:
+            d = np.concatenate([[chain.striker.diameter], d])
+        diameters = d / units.length
+        first = 0 if chain.striker is not None else 1
+        mass, eta = _collapse(masses), _collapse(etas)
+        grains = len(masses)
+    if units is PROGRAM:
+        gravity, f0, v = s.gravity, s.precompression, s.v_impulse
+    else:
+        gravity = s.gravity / units.acceleration
+        f0 = s.precompression / units.force
+        v = s.v_impulse / units.velocity
+    if chain is not None and chain.striker is not None:
+        v = chain.striker.velocity / units.velocity
+    if first == 1 and not isinstance(mass, np.ndarray):
+        n = np.arange(1, grains + 1, dtype=float)
+        load = f0 + mass * gravity * n            # equal grains: as Eq. 4 reads, to the bit
+    else:
+        load = gravity * np.cumsum(masses)
+        load[1 - first:] += f0                    # the precompression pushes on grain 1
+    overlaps = _frozen_array((load / eta) ** (1.0 / s.p))
+    start = overlaps
+    if first == 0:                                # the striker sits on the chain at zero overlap
+        rest = np.concatenate([[0.0], gravity * np.cumsum(masses[1:]) + f0])
+        start = _frozen_array((rest / etas) ** (1.0 / s.p))
+    return Statics(grains=grains, overlaps=overlaps, first_grain=first,
+                   masses=_frozen_array(masses), etas=_frozen_array(etas),
+                   mass=mass, eta=eta, gravity=float(gravity), precompression=float(f0),
+                   velocity=float(v), start=start, units=units,
+                   diameters=_frozen_array(diameters))
 
 
 @contextlib.contextmanager
@@ -263,49 +375,62 @@ def _auto_depth(travel: Travel, grains: int) -> int:
     return hi if clear(hi) else lo
 
 
-def _plan(s: Scene, grains: int) -> Plan:
-    n = np.arange(1, grains + 1, dtype=float)
-    overlaps = _frozen_array((s.mass * s.gravity * n / s.eta) ** (1.0 / s.p))
-    top, floor = float(overlaps[0]), float(overlaps[-1])
+def _plan(s: Scene, st: Statics) -> Plan:
+    grains, overlaps, p, u = st.grains, st.overlaps, s.p, st.units
+    top, floor = float(overlaps[0]), float(np.max(overlaps))
+    to_time = 1.0 if u is PROGRAM else 1.0 / u.time      # a given step or duration, in run units
 
     # -- bounds
-    dynamic = contact.max_dynamic_overlap(0.5 * s.mass * s.v_impulse ** 2, s.eta, s.p)
+    impulse = _energy(st, p)
+    dynamic = contact.max_dynamic_overlap(impulse, float(np.min(st.etas)), p)
     max_overlap = TABLE_MARGIN * (floor + dynamic)
-    omega_max = 2.0 * math.sqrt(float(contact.stiffness(floor + dynamic, s.eta, s.p)) / s.mass)
+    stiff = np.argmax(contact.stiffness(overlaps + dynamic, st.etas, p))
+    k_max = float(contact.stiffness(float(overlaps[stiff]) + dynamic, float(st.etas[stiff]), p))
+    omega_max = 2.0 * math.sqrt(k_max / float(np.min(st.masses)))
     stability_limit = 2.0 / omega_max
-    travel = Travel(s, overlaps)
-    auto_depth = _auto_depth(travel, grains)
+    travel = Travel(st, p)
+    auto_depth = _auto_depth(travel, st.last_grain)
     depth = int(s.depth) if s.depth is not None else auto_depth
-    delta = float(overlaps[depth - 1]) + dynamic
-    signal_omega = math.sqrt(float(contact.stiffness(delta, s.eta, s.p)) / s.mass)
+    crossed = slice(0, int(st.index(depth)) + 1)
+    i = int(np.argmax(contact.stiffness(overlaps[crossed] + dynamic, st.etas[crossed], p)
+                      / st.masses[crossed]))
+    delta = float(overlaps[i]) + dynamic
+    signal_omega = math.sqrt(float(contact.stiffness(delta, float(st.etas[i]), p))
+                             / float(st.masses[i]))
     delta_top = top + dynamic
-    k = float(contact.stiffness(max(delta_top, top), s.eta, s.p))
-    top_period = 2.0 * math.pi / math.sqrt(k / s.mass)
-    if dynamic > 0 and s.v_impulse > 0:
-        top_period = min(top_period, 4.0 * dynamic / s.v_impulse)
-    bounds = Bounds(dynamic_overlap=dynamic, max_overlap=max_overlap, omega_max=omega_max,
+    k = float(contact.stiffness(max(delta_top, top), float(st.etas[0]), p))
+    top_period = 2.0 * math.pi / math.sqrt(k / float(st.masses[0]))
+    if dynamic > 0 and st.velocity > 0:
+        top_period = min(top_period, 4.0 * dynamic / st.velocity)
+    bounds = Bounds(impulse_energy=impulse, dynamic_overlap=dynamic, max_overlap=max_overlap,
+                    omega_max=omega_max,
                     stability_limit=stability_limit, signal_omega=signal_omega,
                     top_period=top_period,
-                    contacts_stay_closed=s.gravity > 0.0 and dynamic < top,
+                    contacts_stay_closed=st.gravity > 0.0 and dynamic < float(np.min(st.start)),
                     strongly_nonlinear=dynamic > floor)
 
     # -- the checks that need the bounds
-    auto_timestep = min(budget.timestep_for(signal_omega, s.p, s.tolerance),
+    auto_timestep = min(budget.timestep_for(signal_omega, p, s.tolerance),
                         budget.MAX_STEP_FRACTION * stability_limit)
-    if s.timestep is not None and s.timestep >= STEP_LIMIT * stability_limit:
+    if s.timestep is not None and s.timestep * to_time >= STEP_LIMIT * stability_limit:
         raise InputError("timestep", s.timestep,
-                         f"must be below the stability limit {stability_limit:.4g} "
-                         f"(2/omega_max); the scene would choose {auto_timestep:.4g}")
+                         f"must be below the stability limit {stability_limit / to_time:.4g} "
+                         f"(2/omega_max); the scene would choose {auto_timestep / to_time:.4g}")
     if s.depth is not None and s.duration is None and s.depth > auto_depth:
         raise InputError("depth", s.depth,
                          f"the floor's reflection reaches it before the signal has passed; "
                          f"at most {auto_depth} for {grains} grains")
-    if not max_overlap < MAX_OVERLAP_FRACTION * s.diameter:
-        raise InputError("v_impulse", s.v_impulse,
-                         f"overlaps would reach {max_overlap:.3g}, beyond the model's "
-                         f"validity (less than half the diameter, {MAX_OVERLAP_FRACTION * s.diameter:g})")
-    dt = s.timestep if s.timestep is not None else auto_timestep
-    run_time = s.duration if s.duration is not None else REFLECTION_GUARD * travel.peak_time(depth)
+    diameter = float(np.min(st.diameters))
+    if not max_overlap < MAX_OVERLAP_FRACTION * diameter:
+        name = "v_impulse" if s.chain is None or s.chain.striker is None else "striker.velocity"
+        value = s.v_impulse if name == "v_impulse" else s.chain.striker.velocity
+        raise InputError(name, value,
+                         f"overlaps would reach {max_overlap * u.length / _length(u):.3g}, beyond "
+                         f"the model's validity (less than half the diameter, "
+                         f"{MAX_OVERLAP_FRACTION * diameter * u.length / _length(u):g})")
+    dt = s.timestep * to_time if s.timestep is not None else auto_timestep
+    run_time = (s.duration * to_time if s.duration is not None
+                else REFLECTION_GUARD * travel.peak_time(depth))
     steps = max(1, int(math.ceil(run_time / dt)))
     if steps > MAX_STEPS:
         name = "timestep" if s.timestep is not None else "duration"
@@ -313,8 +438,9 @@ def _plan(s: Scene, grains: int) -> Plan:
                          f"the run would take {steps:.3g} steps; at most {MAX_STEPS:g}")
     if not (math.isfinite(dt) and dt > 0):
         raise ValueError(f"time step {dt}")
+    eta_max = float(np.max(st.etas))
     with np.errstate(over="ignore"):   # the table's largest entries must be numbers
-        ends = (contact.energy(max_overlap, s.eta, s.p), contact.force(max_overlap, s.eta, s.p))
+        ends = (contact.energy(max_overlap, eta_max, p), contact.force(max_overlap, eta_max, p))
     if not np.isfinite(ends).all():
         raise OverflowError("the contact energy overflows at the largest overlap")
 
@@ -345,6 +471,8 @@ def _plan(s: Scene, grains: int) -> Plan:
     above = np.geomspace(1, lo, PROBES_ABOVE + 1)[:-1] if lo > 1 else np.zeros(0)
     fitted = np.geomspace(lo, depth, int(s.probes))
     probe_grains = np.unique(np.round(np.concatenate([above, fitted])).astype(int))
+    if st.first_grain == 0:                       # the striker is grain 0
+        probe_grains = np.concatenate([[0], probe_grains])
     samples_in_run = steps // sample_every
     count = max(1, min(SEGMENTS, samples_in_run // 50))
     ends = [round(samples_in_run * (i + 1) / count) * sample_every for i in range(count - 1)]
@@ -362,8 +490,25 @@ def _plan(s: Scene, grains: int) -> Plan:
                         segment_ends=segment_ends,
                         snapshot_steps=_frozen_array(snapshot_steps, int),
                         echo_time=travel.echo_time(depth))
-    return Plan(scene=s, statics=Statics(grains=grains, overlaps=overlaps), bounds=bounds,
-                budget=plan_budget, schedule=schedule, travel=travel)
+    return Plan(scene=s, statics=st, bounds=bounds, budget=plan_budget, schedule=schedule,
+                travel=travel)
+
+
+def _length(u: Units) -> float:
+    """The unit lengths are reported in: the run's own for program units, metres for SI."""
+    return u.length if u is PROGRAM else 1.0
+
+
+def _energy(st: Statics, p: float) -> float:
+    """The energy the impulse puts in above the static chain: the first grain's
+    kinetic energy, and with a striker the contact energy of its start (the
+    striker's weight is not yet carried)."""
+    kinetic = 0.5 * (st.mass if not isinstance(st.mass, np.ndarray) else float(st.masses[0])) \
+        * st.velocity ** 2
+    if st.first_grain == 1:
+        return kinetic
+    d = st.start - st.overlaps
+    return kinetic + float(np.sum(energy.contact_excess_energy(st.overlaps, d, st.etas, p)))
 
 
 def chain_length(scene: Scene) -> int:

@@ -25,17 +25,21 @@ import math
 import numpy as np
 
 from . import budget
+from .chain import Chain
 from ..errors import InputError
 
 ENGINES = ("lammps", "reference")
 TABLE_STYLES = ("spline", "linear")
 TABLE_SPACINGS = ("rsq", "r")   # knots of the written table: even in r**2 or in r
-PAIRS = ("table", "lepton")     # tabulated contact, or the analytic expression
+PAIRS = ("table", "lepton", "granular")   # tabulated contact, the analytic expression, LAMMPS's Hertz
+UNIT_SYSTEMS = ("program", "si")
 MAX_P = 10.0                 # contact exponents beyond this overflow the tables
 MAX_GRAINS = 1_000_000
 MAX_SAMPLED = 10_000         # probes, snapshots
 MAGNITUDES = (1e-100, 1e100)  # eta, mass, diameter, gravity, v_impulse
 MIN_PROBES = 4               # a fit needs that many points (analysis.fits.MIN_POINTS)
+PHYSICAL_GRAVITY = 9.81      # m/s**2: a physical scene's default
+PHYSICAL_IMPULSE = 0.01      # m/s: a physical scene's default impulse on grain 1
 
 
 def _finite(name, value, *, positive=False, nonnegative=False, integer=False, span=None):
@@ -79,6 +83,14 @@ class Scene:
     share). samples_per_period: probe samples per period of the top contact
     (``None``: from the budget). compact_deck: write the deck with a contact
     distance shorter than ``diameter`` (see ``engines.deck.layout``).
+
+    units: ``program`` (the paper's program units, as every number above) or
+    ``si`` (every dimensional input in SI: m, kg, s, N, N/m**p). chain: real
+    beads (``model.chain.Chain``, SI): their sizes, materials, striker and floor
+    replace ``mass``, ``diameter`` and ``eta``, and ``grains`` is then None (the
+    chain counts them). precompression: a constant downward force on grain 1,
+    part of the static state. ``Scene.beads(chain, ...)`` makes a physical scene
+    with physical defaults.
     """
 
     p: float = 1.5
@@ -102,6 +114,9 @@ class Scene:
     samples_per_period: float | None = None
     table_spacing: str = "rsq"
     pair: str = "table"
+    units: str = "program"
+    chain: Chain | None = None
+    precompression: float = 0.0
 
     def __post_init__(self):
         _finite("tolerance", self.tolerance, positive=True)
@@ -151,6 +166,18 @@ class Scene:
             _finite("depth", self.depth, positive=True, integer=True)
         if not isinstance(self.compact_deck, bool):
             raise InputError("compact_deck", self.compact_deck, "expected true or false")
+        _choice("units", self.units, UNIT_SYSTEMS)
+        if self.chain is not None and not isinstance(self.chain, Chain):
+            raise InputError("chain", self.chain, "expected a model.chain.Chain")
+        _finite("precompression", self.precompression, nonnegative=True, span=MAGNITUDES)
+
+    @classmethod
+    def beads(cls, chain: Chain, **inputs) -> "Scene":
+        """A physical scene of ``chain`` (SI); gravity 9.81 m/s**2 and an impulse of
+        0.01 m/s on grain 1 unless given (0 with a striker, which carries it)."""
+        defaults = {"units": "si", "grains": None, "gravity": PHYSICAL_GRAVITY,
+                    "v_impulse": 0.0 if chain.striker is not None else PHYSICAL_IMPULSE}
+        return cls(chain=chain, **{**defaults, **inputs})
 
     def replace(self, **changes) -> "Scene":
         """A copy with some inputs changed (``dataclasses.replace``, checked again)."""
@@ -163,7 +190,9 @@ class Scene:
         out = {}
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if value is not None and not isinstance(value, (bool, str)):
+            if f.name == "chain":
+                value = None if value is None else value.record()
+            elif value is not None and not isinstance(value, (bool, str)):
                 value = int(value) if f.type in ("int", "int | None") else float(value)
             out[f.name] = value
         return out

@@ -20,25 +20,27 @@ FAST = 1.2    # the fast bound: speeds times this (nothing outruns it)
 
 
 class Travel:
-    """Travel times along one chain of ``scene``'s grains with static overlaps
-    ``overlaps`` (contacts 1..N). Arrival tables are computed once per
-    (speed factor, grain velocity) and kept."""
+    """Travel times along a chain (``plan.Statics``: its grains, contacts and
+    static overlaps, in the run's units) with contact exponent ``p``. Depth is
+    counted in contacts from the first integrated grain. Arrival tables are
+    computed once per (speed factor, grain velocity) and kept."""
 
-    def __init__(self, scene, overlaps: np.ndarray):
-        self.scene = scene
-        self.grains = len(overlaps)
-        self.sound_speed = np.sqrt(contact.stiffness(overlaps, scene.eta, scene.p) / scene.mass)
+    def __init__(self, statics, p: float):
+        self.statics, self.p = statics, p
+        self.grains = statics.grains
+        self.sound_speed = np.sqrt(contact.stiffness(statics.overlaps, statics.eta, p)
+                                   / statics.mass)
         self._arrivals = {}
 
     def arrival_times(self, speed_factor: float = 1.0, v_grain: float | None = None) -> np.ndarray:
         """Time for the leading signal to reach depth 0..N: each grain is crossed at
         the larger of the local sound speed and the solitary-wave speed (of a
         grain moving at ``v_grain``, by default the impulse)."""
-        s = self.scene
-        v_grain = s.v_impulse if v_grain is None else v_grain
+        st = self.statics
+        v_grain = st.velocity if v_grain is None else v_grain
         key = (speed_factor, v_grain)
         if key not in self._arrivals:
-            solitary = theory.solitary_speed(v_grain, s.p, s.eta, s.mass)
+            solitary = theory.solitary_speed(v_grain, self.p, st.eta, st.mass)
             speed = speed_factor * np.maximum(self.sound_speed, solitary)
             self._arrivals[key] = np.concatenate([[0.0], np.cumsum(1.0 / speed)])
         return self._arrivals[key]
@@ -56,8 +58,8 @@ class Travel:
         * h**(1/3) grains (its width grows as h**(1/3), Eq. 25) at the local
         sound speed.
         """
-        t = self.travel_time(h, v_grain=0.5 * self.scene.v_impulse)
-        if self.scene.gravity > 0.0:
+        t = self.travel_time(h, v_grain=0.5 * self.statics.velocity)
+        if self.statics.gravity > 0.0:
             c = float(np.interp(h, np.arange(1, self.grains + 1), self.sound_speed))
             t += PEAK_LAG_GRAINS * (h + 1.0) ** (1.0 / 3.0) / c
         return t

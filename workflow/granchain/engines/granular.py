@@ -1,0 +1,135 @@
+"""The second LAMMPS formulation of a chain of beads: LAMMPS's own Hertz contact.
+
+``pair_style granular`` with ``hertz/material`` in ``units si``, the field's
+standard implementation, is an independent check of Eqs. 2-3 as the table
+deck and the reference use them: here LAMMPS computes every contact from the
+beads' real radii, Young's moduli and Poisson ratios,
+
+    F = (4/3) E_eff sqrt(R_eff delta) delta,   1/E_eff = (1 - nu_i**2)/E_i + (1 - nu_j**2)/E_j,
+
+which is eta delta**(3/2) with eta = sqrt(R_eff) / D of Eq. 3. No damping, no
+tangential force. The chain sits in its real geometry (SI coordinates), the
+floor is a ``fix wall/gran`` plane. That wall takes the contact of a bead
+with a flat of its own parameters on both sides (1/E_eff = 2 (1 - nu_w**2)/E_w,
+measured), so the deck gives it nu_w = 0 and E_w = 2 / (c_N + c_floor), which
+is the sphere-on-flat contact of Eq. 3 (c the materials' (1 - nu**2)/E, 0 for
+a rigid floor).
+
+The run's dumps are in SI; ``dumps`` reads them back in the run's units.
+``build_files`` returns the deck's text by file name, as ``deck.build`` does.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import deck
+from .deck import DATA, INPUT, SCHEDULE, fmt, schedule_text, segment_snapshots
+
+SKIN = 0.1            # neighbour skin: this fraction of the smallest diameter
+
+
+def _beads(plan):
+    """Diameters (m), materials, and species index of every integrated grain."""
+    chain = plan.scene.chain
+    d, mats = chain.beads()
+    d, mats = list(d), list(mats)
+    if chain.striker is not None:
+        d, mats = [chain.striker.diameter] + d, [chain.striker.material] + mats
+    kinds = list(dict.fromkeys(zip(d, mats)))
+    types = [kinds.index(k) + 1 for k in zip(d, mats)]
+    return np.array(d), mats, types, kinds
+
+
+def positions(plan, lay) -> tuple[np.ndarray, float]:
+    """SI depth of every grain's centre, the deck's overlaps at t = 0 between
+    real radii, and the floor plane's depth."""
+    u = plan.statics.units
+    d, _, _, _ = _beads(plan)
+    r = 0.5 * d
+    start = lay.start_overlaps * u.length
+    gaps = r[:-1] + r[1:] - start[:-1]
+    z = np.concatenate([[0.0], np.cumsum(gaps)])
+    wall = z[-1] + r[-1] - start[-1]
+    shift = np.round(0.5 * wall, 6)          # centred, to a round number (the shift is exact)
+    return z - shift, wall - shift
+
+
+def data_text(plan, lay) -> str:
+    d, mats, types, kinds = _beads(plan)
+    z, wall = positions(plan, lay)
+    half = float(np.max(d))
+    lines = ["granchain: beads 1..N at equilibrium (Eq. 4) in SI, a striker first if any; "
+             "the floor is a wall", "", f"{len(z)} atoms", f"{len(kinds)} atom types", "",
+             f"{fmt(-half)} {fmt(half)} xlo xhi", f"{fmt(-half)} {fmt(half)} ylo yhi",
+             f"{fmt(z[0] - half)} {fmt(wall + half)} zlo zhi", "", "Atoms # sphere", ""]
+    lines += [f"{i + 1} {t} {fmt(di)} {fmt(m.density)} 0 0 {fmt(zi)}"
+              for i, (t, di, m, zi) in enumerate(zip(types, d, mats, z))]
+    return "\n".join(lines) + "\n"
+
+
+def input_text(plan, lay) -> str:
+    st, u = plan.statics, plan.statics.units
+    chain = plan.scene.chain
+    d, mats, types, kinds = _beads(plan)
+    _, wall = positions(plan, lay)
+    last = mats[-1]
+    c_floor = 0.0 if chain.floor is None else chain.floor.compliance
+    e_wall = 2.0 / (last.compliance + c_floor)
+    probes = " ".join(str(int(g)) for g in st.index(plan.schedule.probe_grains) + 1)
+    sensors = " ".join(str(int(a)) for a in deck.sensor_atoms(plan))
+    n = plan.grains
+    pressed = []
+    if st.precompression > 0.0:
+        pressed = [f"group           pressed id {int(st.index(1)) + 1}",
+                   f"fix             press pressed addforce 0.0 0.0 {fmt(st.precompression * u.force)}"]
+    lines = [
+        "# granchain: a chain of beads in LAMMPS's own Hertz contact (pair granular, hertz/material)",
+        f"# N = {n}, SI units; the floor is a wall of E = {fmt(e_wall)} Pa, nu = 0: the contact of",
+        "# the last bead with a flat of the floor's material (see granchain.engines.granular)",
+        "units           si",
+        "atom_style      sphere",
+        "atom_modify     map array",
+        "boundary        f f m",
+        "comm_modify     vel yes",
+        "processors      1 1 *",
+        f"read_data       {DATA}",
+        "",
+        "pair_style      granular",
+        *[f"pair_coeff      {t} {t} hertz/material {fmt(m.young_modulus)} 0.0 {fmt(m.poisson)} "
+          "tangential linear_nohistory 0.0 0.0" for t, (_, m) in enumerate(kinds, start=1)],
+        f"neighbor        {fmt(SKIN * float(np.min(d)))} bin",
+        "neigh_modify    every 1 delay 0 check yes",
+        "",
+        f"group           chain id 1:{n}",
+        "group           top id 1",
+        f"group           probes id {probes}",
+        f"group           sensors id {sensors}",
+        "fix             move chain nve",
+        f"fix             gravity chain gravity {fmt(st.gravity * u.acceleration)} vector 0.0 0.0 1.0",
+        f"fix             floor chain wall/gran granular hertz/material {fmt(e_wall)} 0.0 0.0 "
+        f"tangential linear_nohistory 0.0 0.0 zplane NULL {fmt(wall)}",
+        *pressed,
+        "compute         disp sensors displace/atom",
+        f"velocity        top set 0.0 0.0 {fmt(st.velocity * u.velocity)} units box",
+        "",
+        f"timestep        {fmt(plan.dt * u.time)}",
+        "compute         ke all ke",
+        "thermo_style    custom step c_ke",
+        "thermo_modify   norm no format float %.17g",
+        "thermo          0",
+        "",
+    ]
+    start = 0
+    for k, (end, snaps) in enumerate(zip(plan.schedule.segment_ends, segment_snapshots(plan))):
+        lines += deck.segment_lines(plan, k, start, end, snaps)
+        start = end
+    return "\n".join(lines)
+
+
+def build_files(plan, lay) -> dict[str, str]:
+    files = {INPUT: input_text(plan, lay), DATA: data_text(plan, lay)}
+    for k, (end, snaps) in enumerate(zip(plan.schedule.segment_ends, segment_snapshots(plan))):
+        if snaps:
+            files[SCHEDULE.format(k=k)] = schedule_text(snaps, end)
+    return files

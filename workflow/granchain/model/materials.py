@@ -1,0 +1,149 @@
+"""Materials of real beads: Young's modulus, Poisson's ratio, density (SI).
+
+``BUILT_IN`` holds representative room-temperature values, each with its
+source (docs/materials.md lists them); a user's ``materials.toml`` adds or
+overrides entries (``load``)::
+
+    [steel]                       # overrides the built-in steel
+    young_modulus = "210 GPa"
+    poisson = 0.29
+    density = "7.80 g/cm^3"
+    source = "supplier's data sheet"
+
+Every value is checked: a modulus and a density must be positive, Poisson's
+ratio inside (-1, 0.5) (the bounds of an isotropic elastic solid).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from pathlib import Path
+
+from . import units
+from ..errors import InputError
+
+
+@dataclasses.dataclass(frozen=True)
+class Material:
+    """An isotropic elastic solid: ``young_modulus`` E (Pa), ``poisson`` nu,
+    ``density`` rho (kg/m**3); ``name`` and ``source`` for the record."""
+
+    name: str
+    young_modulus: float
+    poisson: float
+    density: float
+    source: str = ""
+
+    def __post_init__(self):
+        check(f"{self.name}.young_modulus", self.young_modulus, "modulus")
+        check(f"{self.name}.poisson", self.poisson, "poisson")
+        check(f"{self.name}.density", self.density, "density")
+
+    @property
+    def compliance(self) -> float:
+        """(1 - nu**2) / E, this material's term in Eq. 3's D (1/Pa)."""
+        return (1.0 - self.poisson ** 2) / self.young_modulus
+
+    def record(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def check(name: str, value, kind: str) -> None:
+    """Refuse a value no elastic solid has (``kind``: modulus, poisson, density)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(name, value, "expected a finite number")
+    if kind == "poisson":
+        if not -1.0 < value < 0.5:
+            raise InputError(name, value, "expected a Poisson's ratio inside (-1, 0.5)")
+    elif not value > 0:
+        raise InputError(name, value, f"expected a {'modulus' if kind == 'modulus' else 'density'} > 0")
+
+
+CALLISTER = ("W. D. Callister, D. G. Rethwisch, Materials Science and Engineering: An "
+             "Introduction, 10th ed., Wiley (2018), Appendix B, Tables B.1-B.3")
+BUILT_IN = {m.name: m for m in (
+    Material("steel", 207e9, 0.30, 7850.0, f"plain carbon steel (1020); {CALLISTER}"),
+    Material("stainless steel", 193e9, 0.30, 8000.0, f"stainless steel 316; {CALLISTER}"),
+    Material("brass", 110e9, 0.35, 8530.0, f"cartridge brass C26000; {CALLISTER}"),
+    Material("aluminium", 69e9, 0.33, 2700.0, f"aluminium alloy 6061; {CALLISTER}"),
+    Material("tungsten carbide", 630e9, 0.22, 14950.0,
+             "cemented WC with 6 % Co, the usual grade of carbide balls: manufacturers' data "
+             "sheets give E 600-650 GPa, nu 0.21-0.24, rho 14.8-15.0 g/cm^3; the middle "
+             "values here (override with your supplier's in a materials.toml)"),
+    Material("soda-lime glass", 69e9, 0.23, 2500.0, f"soda-lime glass; {CALLISTER}"),
+    Material("ptfe", 1.46e9, 0.46, 2200.0,
+             "PTFE (Teflon) beads, dynamic modulus measured in a chain: C. Daraio, V. F. "
+             "Nesterenko, E. B. Herbold, S. Jin, Phys. Rev. E 72, 016603 (2005)"),
+    Material("nylon", 2.7e9, 0.39, 1140.0,
+             f"nylon 6,6 (E 1.59-3.79 GPa in the source; its middle); {CALLISTER}"),
+)}
+ALIASES = {"aluminum": "aluminium", "teflon": "ptfe", "glass": "soda-lime glass",
+           "stainless": "stainless steel", "chrome steel": "steel", "wc": "tungsten carbide"}
+FIELDS = {"young_modulus": "pressure", "density": "density"}
+
+
+def _number_or_quantity(name: str, value, dimension: str) -> float:
+    if isinstance(value, bool):
+        raise InputError(name, value, "expected a number with a unit")
+    if isinstance(value, (int, float)):
+        raise InputError(name, value, f"a material's {name.rsplit('.', 1)[-1]} needs a unit "
+                                      f"(e.g. {'200 GPa' if dimension == 'pressure' else '7.8 g/cm^3'})")
+    if not isinstance(value, str):
+        raise InputError(name, value, "expected a number with a unit")
+    return units.parse(name, value, dimension)
+
+
+def from_fields(name: str, fields: dict, where: str) -> Material:
+    """A material from ``young_modulus``, ``poisson``, ``density`` (strings with
+    units, Poisson's ratio a number) and an optional ``source``; ``where`` names
+    the place for errors (``materials.toml: [steel]``)."""
+    known = {"young_modulus", "poisson", "density", "source"}
+    unknown = sorted(set(fields) - known)
+    if unknown:
+        raise InputError(f"{where}.{unknown[0]}", fields[unknown[0]],
+                         f"expected one of {', '.join(sorted(known))}")
+    missing = [k for k in ("young_modulus", "poisson", "density") if k not in fields]
+    if missing:
+        raise InputError(f"{where}.{missing[0]}", None, "is required for a material")
+    values = {k: _number_or_quantity(f"{where}.{k}", fields[k], d) for k, d in FIELDS.items()}
+    poisson = fields["poisson"]
+    if isinstance(poisson, str):
+        raise InputError(f"{where}.poisson", poisson, "expected a plain number inside (-1, 0.5)")
+    try:
+        return Material(name=name, poisson=poisson, source=str(fields.get("source", where)),
+                        **values)
+    except InputError as exc:
+        field = exc.option.rsplit(".", 1)[-1]
+        raise InputError(f"{where}.{field}", fields.get(field, exc.value), exc.allowed) from None
+
+
+def load(path) -> dict[str, Material]:
+    """The built-in materials with the entries of a ``materials.toml`` added or
+    overriding (by name, case-insensitive)."""
+    table = dict(BUILT_IN)
+    if path is None:
+        return table
+    path = Path(path)
+    try:
+        doc = tomllib.loads(path.read_text())
+    except OSError as exc:
+        raise InputError("materials", str(path), f"cannot be read ({exc.strerror})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError("materials", str(path), f"is not valid TOML ({exc})") from None
+    for name, fields in doc.items():
+        if not isinstance(fields, dict):
+            raise InputError(f"materials.{name}", fields, "expected a table [name] of fields")
+        key = name.strip().lower()
+        table[key] = from_fields(key, fields, f"{path.name}: [{name}]")
+    return table
+
+
+def lookup(name: str, table: dict[str, Material], option: str = "material") -> Material:
+    key = name.strip().lower()
+    key = ALIASES.get(key, key)
+    if key not in table:
+        raise InputError(option, name, f"expected one of {', '.join(sorted(table))} "
+                                       "(or add it in a materials.toml)")
+    return table[key]
