@@ -494,7 +494,8 @@ COMMANDS = {
 def build_parser() -> argparse.ArgumentParser:
     parents = {"scene": _scene_parent(axes=False), "axes": _scene_parent(axes=True),
                "quiet": _quiet_parent(), "jobs": _jobs_parent()}
-    parser = _Parser(prog="granchain", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="granchain", description="Waves in granular chains in LAMMPS, "
+                     "cross-checked against an in-house integrator (Phys. Rev. E 63, 061310).")
     parser.add_argument("--version", action="version", version=f"granchain {__version__}")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
     for name, cmd in COMMANDS.items():
