@@ -163,7 +163,8 @@ def test_a_killed_sweep_keeps_only_complete_scenes_and_resumes(tmp_path):
         assert complete_run(scenes / k)
     for k, mtime in mtimes.items():
         assert (scenes / k / "scene.json").stat().st_mtime_ns == mtime
-    assert sorted(p.name for p in scenes.iterdir()) == sorted(entries)   # no leftovers
+    # no leftovers: the scene folders and, hidden, the sweep's claim locks
+    assert sorted(p.name for p in scenes.iterdir() if p.name != store.CLAIMS) == sorted(entries)
 
 
 @pytest.mark.slow
@@ -190,13 +191,14 @@ def test_a_scene_killed_before_its_publication_is_computed_again(tmp_path):
     # and a staging folder as a worker killed mid-run leaves it
     stale = scenes / f".{keys[1]}.partial-killed"
     stale.mkdir()
+    (stale / store.LOCK).write_text("")           # staging() makes it first; nobody holds it now
     (stale / "probes.0.dump").write_text("ITEM: TIMESTEP\n0\n")
     assert sweep.finished(scenes / keys[0]) is None
     assert sweep.finished(scenes / keys[1]) is not None
     again = sweep.run(grid, out, jobs=1, quiet=True)
     assert [e["source"] for e in again.entries] == ["computed", "cached"]
     assert all(e["status"] == "ok" for e in again.entries)
-    assert sorted(p.name for p in scenes.iterdir()) == sorted(keys)
+    assert sorted(p.name for p in scenes.iterdir() if p.name != store.CLAIMS) == sorted(keys)
     assert all(complete_run(scenes / k) for k in keys)
 
     # a scene folder without its record (not one granchain writes) is no finished scene
@@ -205,7 +207,7 @@ def test_a_scene_killed_before_its_publication_is_computed_again(tmp_path):
     third = sweep.run(grid, out, jobs=1, quiet=True)
     assert [e["source"] for e in third.entries] == ["cached", "computed"]
     assert all(e["status"] == "ok" for e in third.entries)
-    assert sorted(p.name for p in scenes.iterdir()) == sorted(keys)
+    assert sorted(p.name for p in scenes.iterdir() if p.name != store.CLAIMS) == sorted(keys)
     assert all(complete_run(scenes / k) for k in keys)
 
 

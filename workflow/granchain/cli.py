@@ -144,10 +144,67 @@ def _quiet_parent() -> argparse.ArgumentParser:
 
 
 def _jobs_parent() -> argparse.ArgumentParser:
+    """Where a sweep's scenes run (``jobs.cluster``)."""
     parent = _Parser(add_help=False)
     parent.add_argument("--jobs", type=_number, default=None,
-                        help="scenes run at once (default: one per core)")
+                        help="scene slots of the local Dask cluster (default: one per core this "
+                             "process may use)")
+    parent.add_argument("--scheduler", default=None,
+                        help="run on the workers of a running Dask scheduler, e.g. "
+                             "tcp://head-node:8786 (the --out folder must be on a file system "
+                             "they share)")
+    parent.add_argument("--cluster", choices=("slurm", "pbs"), default=None,
+                        help="start batch jobs of Dask workers (needs pip install "
+                             "'granchain[cluster]'; docs/scaling.md)")
+    parent.add_argument("--cluster-jobs", dest="cluster_jobs", type=_number, default=None,
+                        help="batch jobs to start (default 1)")
+    parent.add_argument("--cluster-cores", dest="cluster_cores", type=_number, default=None,
+                        help="cores of each job, one scene slot each (default 8)")
+    parent.add_argument("--cluster-memory", dest="cluster_memory", default=None,
+                        help="memory of each job (default 16GB)")
+    parent.add_argument("--cluster-walltime", dest="cluster_walltime", default=None,
+                        help="wall time of each job (default 02:00:00)")
+    parent.add_argument("--cluster-queue", dest="cluster_queue", default=None,
+                        help="the queue or partition")
+    parent.add_argument("--cluster-account", dest="cluster_account", default=None,
+                        help="the account to charge")
+    parent.add_argument("--dry-run", dest="dry_run", action="store_true",
+                        help="with --cluster: print the job script it would submit, and stop")
     return parent
+
+
+def _cluster(args) -> dict | None:
+    """The batch-job cluster the options ask for (checked), or None."""
+    from .jobs import cluster
+    given = [k for k in ("cluster_jobs", "cluster_cores", "cluster_memory", "cluster_walltime",
+                         "cluster_queue", "cluster_account") if getattr(args, k) is not None]
+    if args.cluster is None:
+        if given:
+            raise InputError(given[0], getattr(args, given[0]), "needs --cluster slurm or pbs")
+        if args.dry_run:
+            raise InputError("dry_run", True, "shows a batch job's script: give --cluster too")
+        return None
+    if args.scheduler is not None:
+        raise InputError("scheduler", args.scheduler, "give --scheduler or --cluster, not both")
+    if args.jobs is not None:
+        raise InputError("jobs", args.jobs, "sizes the local cluster; with --cluster use "
+                                            "--cluster-jobs and --cluster-cores")
+    _whole("cluster_jobs", args.cluster_jobs)
+    _whole("cluster_cores", args.cluster_cores)
+    cluster.jobqueue()                       # refused here, with how to install it
+    spec = {**cluster.CLUSTER_DEFAULTS, "kind": args.cluster}
+    for key in ("jobs", "cores", "memory", "walltime", "queue", "account"):
+        value = getattr(args, f"cluster_{key}")
+        if value is not None:
+            spec[key] = value
+    return spec
+
+
+def _dry_run(spec: dict) -> int:
+    from .jobs import cluster
+    settings = {k: v for k, v in spec.items() if k not in ("kind", "jobs")}
+    print(cluster.job_script(spec["kind"], **settings), end="")
+    return 0
 
 
 def _progress(args):
@@ -289,7 +346,14 @@ def _sweep_options(p):
 def _sweep_prepare(args):
     from .jobs import sweep
     _whole("jobs", args.jobs)
-    return sweep_from_args(args), _out(args, index=sweep.INDEX_JSON)
+    if args.scheduler is not None and args.jobs is not None:
+        raise InputError("jobs", args.jobs, "sizes the local cluster; a scheduler has its own "
+                                            "workers")
+    args.cluster_spec = _cluster(args)
+    scenes = sweep_from_args(args)
+    if args.dry_run:
+        return scenes, None
+    return scenes, _out(args, index=sweep.INDEX_JSON)
 
 
 def _sweep_like(job, out, summary) -> int:
@@ -309,8 +373,17 @@ def _sweep_like(job, out, summary) -> int:
 def _sweep(args, context) -> int:
     from .jobs import sweep
     scenes, out = context
-    return _sweep_like(lambda: sweep.run(scenes, out, jobs=args.jobs, quiet=args.quiet), out,
-                       lambda res: (res.failures, out / sweep.INDEX_CSV))
+    if args.dry_run:
+        return _dry_run(args.cluster_spec)
+    def line(res):
+        count = {s: sum(e["source"] == s for e in res.entries) for s in ("computed", "shared", "cached")}
+        return (res.failures, f"{out / sweep.INDEX_CSV}  ({len(res.entries)} scenes: "
+                              f"{count['computed']} computed, {count['shared']} computed by another "
+                              f"sweep, {count['cached']} reused, {len(res.failures)} failed)")
+
+    return _sweep_like(lambda: sweep.run(scenes, out, jobs=args.jobs, quiet=args.quiet,
+                                         scheduler=args.scheduler, cluster=args.cluster_spec),
+                       out, line)
 
 
 def _reproduce_options(p):
@@ -332,6 +405,12 @@ def _reproduce_prepare(args):
     from . import store
     from .jobs import paper, sweep
     _whole("jobs", args.jobs)
+    if args.scheduler is not None and args.jobs is not None:
+        raise InputError("jobs", args.jobs, "sizes the local cluster; a scheduler has its own "
+                                            "workers")
+    args.cluster_spec = _cluster(args)
+    if args.dry_run:
+        return None
     args.out = args.out or ("results/paper-quick" if args.quick else "results/paper")
     if args.grains is not None:
         Scene(grains=args.grains)   # refused here if it is no chain length
@@ -352,11 +431,14 @@ def _reproduce_prepare(args):
 
 def _reproduce(args, out) -> int:
     from .jobs import paper
+    if args.dry_run:
+        return _dry_run(args.cluster_spec)
 
     def job():
         return paper.reproduce(out, quick=args.quick, jobs=args.jobs,
                                decks=None if args.quick else args.decks, quiet=args.quiet,
-                               grains=args.grains)
+                               grains=args.grains, scheduler=args.scheduler,
+                               cluster=args.cluster_spec)
 
     return _sweep_like(job, out, lambda res: (
         res["failures"], f"{out / 'README.md'}  ({res['scenes']} scenes: {res['computed']} computed, "
@@ -389,10 +471,15 @@ def _bench_options(p):
                    help="skip the serial against mpiexec -n 2 comparison")
     p.add_argument("-v", "--verbose", action="store_true",
                    help="details: convergence of each scene's reference solution")
+    p.add_argument("--dask", action="store_true",
+                   help="only this: a grid of scenes through the Dask local cluster against the "
+                        "process pool sweeps used before (default --out results/dask)")
 
 
 def _bench_prepare(args):
     from .jobs import bench
+    if args.dask and args.out == "results/bench":
+        args.out = "results/dask"
     table = bench.SMOKE_SCENES if args.smoke else bench.SCENES
     _whole("repeats", args.repeats)
     if args.scenes is not None:
@@ -405,6 +492,15 @@ def _bench_prepare(args):
 
 def _bench(args, out) -> int:
     from .jobs import bench
+    if args.dask:
+        summary, code = _published(lambda: bench.dask_against_pool(
+            out, smoke=args.smoke, repeats=args.repeats, progress=lambda m: print(m, flush=True)),
+            out)
+        if summary is None:
+            return code
+        print(f"{out / 'summary.json'}: Dask {summary['dask_s']:.1f} s, process pool "
+              f"{summary['pool_s']:.1f} s ({summary['dask_over_pool']:.2f})")
+        return 0
     summary, code = _published(lambda: bench.run(
         out, smoke=args.smoke, repeats=args.repeats, scenes=args.scenes, with_mpi=args.mpi,
         verbose=args.verbose, progress=lambda m: print(m, flush=True)), out)

@@ -135,7 +135,7 @@ def check_writable(out: Path, replace: bool = False, index: str | None = None,
 LOCK = ".staging.lock"    # in a staging folder, locked while its process builds it
 
 
-def _clear_stale(out: Path) -> None:
+def clear_stale(out: Path) -> None:
     """Remove the staging folders beside ``out`` that a killed process left: the
     lock of a folder whose process is gone is free (the system releases it)."""
     for old in out.parent.glob(f".{glob.escape(out.name)}.partial-*"):
@@ -157,17 +157,41 @@ def staging(out: Path):
     """A fresh hidden folder beside ``out``; removed if the block fails, and by
     a later staging of ``out`` if its process is killed."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    _clear_stale(out)
+    clear_stale(out)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
     lock = os.open(tmp / LOCK, os.O_CREAT | os.O_RDWR, 0o600)
     try:
         fcntl.flock(lock, fcntl.LOCK_EX)
+        os.write(lock, f"{os.getpid()}\n".encode())   # who builds it (for a person, or a test)
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     finally:
         os.close(lock)
+
+
+@contextlib.contextmanager
+def locked(path: Path):
+    """Hold an exclusive lock on the file ``path`` (made if missing) for the block;
+    the system releases it if the process dies."""
+    fd = os.open(path, os.O_CREAT | os.O_RDWR, 0o600)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        yield
+    finally:
+        os.close(fd)
+
+
+CLAIMS = ".claims"         # beside the run folders of a sweep: one lock file per key
+
+
+def claim(folder: Path):
+    """The lock that makes one process at a time compute the run ``folder``
+    (``.claims/NAME`` beside it): a second one waits, then finds it done."""
+    folder = Path(folder)
+    (folder.parent / CLAIMS).mkdir(parents=True, exist_ok=True)
+    return locked(folder.parent / CLAIMS / folder.name)
 
 
 def publish(tmp: Path, out: Path) -> None:

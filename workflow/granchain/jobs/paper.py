@@ -468,14 +468,16 @@ def _atomic_figure(fn, path: Path, *args):
 
 
 def reproduce(out, quick: bool = False, jobs: int | None = None, decks: Path | None = None,
-              quiet: bool = False, grains: int | None = None) -> dict:
+              quiet: bool = False, grains: int | None = None, scheduler: str | None = None,
+              cluster: dict | None = None) -> dict:
     """Run the plan's scenes (reusing stored ones) and write every figure and table;
-    ``grains`` replaces the plan's chain length."""
+    ``grains`` replaces the plan's chain length; ``scheduler``/``cluster`` as
+    for ``sweep.run``."""
     t0 = time.perf_counter()
     plan = figures_for(quick, grains)
     out = store.check_writable(out)
     scenes = plan.scenes()
-    result = sweep.run(scenes, out, jobs=jobs, quiet=quiet)
+    result = sweep.run(scenes, out, jobs=jobs, quiet=quiet, scheduler=scheduler, cluster=cluster)
     stored = _load(out, scenes)
     rows = exponent_rows(stored)
     cross = crossover_rows(plan, stored)

@@ -91,10 +91,11 @@ def _lammps_failure(plan: Plan, folder: Path, exc: EngineError) -> EngineError:
                           None, guard.suggested_timestep(plan, plan.dt))
 
 
-def _run_engines(plan: Plan, lay: deck.Layout, folder: Path, progress):
-    """LAMMPS in a thread, the reference here; both at once. Then, while LAMMPS
-    still runs, this core reads the dumps of its finished segments. Either
-    engine blowing up raises StabilityError, once LAMMPS has stopped.
+def _run_engines(plan: Plan, lay: deck.Layout, folder: Path, progress, concurrent: bool = True):
+    """LAMMPS in a thread, the reference here; both at once (``concurrent``: two
+    cores), or the reference first and then LAMMPS (one core, as a sweep's slot
+    has). While LAMMPS runs, this thread reads the dumps of its finished
+    segments. Either engine blowing up raises StabilityError, once LAMMPS has stopped.
     Returns the reference's run, LAMMPS's trajectory (None without LAMMPS),
     LAMMPS's wall time and version, and its energy record."""
     outcome = {}
@@ -107,18 +108,26 @@ def _run_engines(plan: Plan, lay: deck.Layout, folder: Path, progress):
             outcome["error"] = exc
 
     thread = reader = None
-    if with_lammps:
+    failure = None
+
+    def reference_job():
+        nonlocal failure
+        try:
+            result = registry.get(registry.REFERENCE).run(plan)
+            _warm_up()
+            return result
+        except StabilityError as exc:
+            failure = exc
+
+    progress(f"{'LAMMPS and the reference' if with_lammps else 'reference'}: "
+             f"{plan.grains} grains, {plan.steps} steps of {plan.dt:.3g}")
+    ref = None if concurrent or not with_lammps else reference_job()
+    if with_lammps and failure is None:
         thread = threading.Thread(target=lammps_job, name="lammps", daemon=True)
         thread.start()
         reader = SegmentReader(plan, folder)
-    progress(f"{'LAMMPS and the reference' if thread else 'reference'}: "
-             f"{plan.grains} grains, {plan.steps} steps of {plan.dt:.3g}")
-    failure = None
-    try:
-        ref = registry.get(registry.REFERENCE).run(plan)
-        _warm_up()
-    except StabilityError as exc:
-        failure = exc
+    if ref is None and failure is None:
+        ref = reference_job()
     traj = energy_record = None
     if thread is not None:
         while thread.is_alive():
@@ -230,11 +239,11 @@ def _record_failure(plan: Plan, lay, tmp: Path, out: Path, exc: EngineError,
 
 
 def run_scene(scene: Scene | Plan, out, progress=lambda msg: None,
-              keep_dumps: bool = True) -> record.RunRecord:
+              keep_dumps: bool = True, concurrent: bool = True) -> record.RunRecord:
     """Run ``scene`` (or its plan) into the folder ``out``, replaced only by a
     complete run that passed; returns the run's record, whatever its status
     (see the module). ``keep_dumps=False`` deletes LAMMPS's raw dumps once they
-    are read."""
+    are read; ``concurrent=False`` runs the two engines one after the other."""
     t_start = time.perf_counter()
     plan = scene if isinstance(scene, Plan) else make_plan(scene)
     scene = plan.scene
@@ -247,8 +256,8 @@ def run_scene(scene: Scene | Plan, out, progress=lambda msg: None,
     with store.staging(out) as tmp:
         deck.write(plan, tmp, lay=lay)
         try:
-            ref, traj, engine_s, lammps_version, lammps_energy = _run_engines(plan, lay, tmp,
-                                                                              progress)
+            ref, traj, engine_s, lammps_version, lammps_energy = _run_engines(
+                plan, lay, tmp, progress, concurrent)
             traj, peaks, check = _analyse(plan, lay, tmp, ref, traj, progress)
         except EngineError as exc:
             return _record_failure(plan, lay, tmp, out, exc, t_start)

@@ -7,25 +7,21 @@ whenever the analysis of a run changes meaning.
 A scene folder is published only when complete, its record included (see
 ``store`` and ``record``), so an interrupted sweep keeps every finished scene
 and a rerun of the same command computes only what is missing; a scene that
-failed is retried. ``OUT/sweep.json``
-and ``OUT/sweep.csv`` index every scene of the grid with its status, rewritten
-atomically after each one finishes. One sweep at a time per folder: a sweep
-clears the staging folders an interrupted one left behind.
+failed is retried. ``OUT/sweep.json`` and ``OUT/sweep.csv`` index every scene
+of the grid with its status (and the finished scenes of other sweeps into the
+same folder), rewritten atomically after each one finishes. Scenes run on Dask
+(``cluster``). Sweeps into one folder may run at once: a scene is claimed by
+the worker that computes it (``store.claim``), and a staging folder is cleared
+only once its process is gone.
 """
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import ctypes
 import dataclasses
 import hashlib
 import itertools
 import json
 import math
-import multiprocessing
-import os
-import shutil
-import signal
 import sys
 import time
 from pathlib import Path
@@ -41,6 +37,7 @@ from ..model.scene import Scene
 CACHE_VERSION = 3
 INDEX_JSON = "sweep.json"
 INDEX_CSV = "sweep.csv"
+INDEX_LOCK = ".sweep.lock"
 QUANTITIES = ("velocity", "displacement", "speed", "width", "rise_time")
 
 
@@ -102,23 +99,31 @@ def finished(folder: Path) -> record.RunRecord | None:
     return rec if rec.ok else None
 
 
-def _die_with_parent():
-    """Workers end when the sweep does, even when it is killed (Linux)."""
-    try:
-        ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)   # PR_SET_PDEATHSIG
-    except (OSError, AttributeError):
-        pass
-
-
-def _run_one(scene: Scene, folder: Path) -> record.RunRecord:
-    """Run one scene in a worker; report, never raise."""
+def _run_one(scene: Scene, folder: Path) -> tuple[record.RunRecord, str, str]:
+    """Run one scene in a worker; report, never raise. Returns its record, how it
+    came (``computed`` here, or ``shared``: another sweep into the same folder
+    computed it meanwhile) and the worker's address. A claim on the scene's key
+    (``store.claim``) keeps two sweeps from computing it twice."""
     from . import run as one_run
+    worker = _worker_address()
     t0 = time.perf_counter()
+    with store.claim(folder):
+        rec = finished(folder)
+        if rec is not None:
+            return dataclasses.replace(rec, probes=None), "shared", worker
+        try:
+            rec = one_run.run_scene(scene, folder, keep_dumps=False, concurrent=False)
+        except Exception as exc:   # anything else: this scene fails, the sweep goes on
+            rec = failed(scene, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
+    return dataclasses.replace(rec, probes=None), "computed", worker   # the arrays stay on disk
+
+
+def _worker_address() -> str:
     try:
-        rec = one_run.run_scene(scene, folder, keep_dumps=False)
-    except Exception as exc:   # anything else: this scene fails, the sweep goes on
-        rec = failed(scene, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
-    return dataclasses.replace(rec, probes=None)   # the arrays stay in the scene's folder
+        from distributed import get_worker
+        return get_worker().address
+    except (ImportError, ValueError):   # not on a Dask worker
+        return "local"
 
 
 def failed(scene: Scene, message: str, seconds: float | None = None) -> record.RunRecord:
@@ -161,6 +166,11 @@ class Progress:
         self.stream.write(("\r\033[K" + self.line()) if self.tty else self.line() + "\n")
         self.stream.flush()
 
+    def note(self, text: str):
+        if not self.quiet:
+            self.stream.write(text + "\n")
+            self.stream.flush()
+
     def start(self):
         if not self.quiet:
             self.stream.write(self.line() + ("" if self.tty else "\n"))
@@ -187,42 +197,70 @@ class SweepResult:
         return [e for e in self.entries if e["status"] != "ok"]
 
 
-def _entry(scene: Scene, k: str, rec: record.RunRecord | None, state: str) -> dict:
+def _entry(scene: Scene, k: str, rec: record.RunRecord | None, state: str,
+           worker: str | None = None) -> dict:
     return {"key": k, "inputs": scene.inputs(), "status": rec.status if rec else state,
-            "source": state, "error": rec.message if rec else None,
+            "source": state, "worker": worker, "error": rec.message if rec else None,
             "seconds": rec.timings.get("total_s") if rec else None,
             "exponents": rec.exponents if rec else None,
             "crosscheck": rec.crosscheck if rec else None}
 
 
 def _write_index(out: Path, scenes, keys, entries):
-    rows = [entries.get(k) or _entry(s, k, None, "pending") for s, k in zip(scenes, keys)]
-    store.write_json(out / INDEX_JSON, {"cache_version": CACHE_VERSION, "scenes": rows})
-    varying = [f for f in scenes[0].inputs() if len({json.dumps(s.inputs()[f]) for s in scenes}) > 1]
-    stats = ("", "_stderr", "_systematic")
-    table = []
-    for r in rows:
-        row = {"key": r["key"], "status": r["status"], **{f: r["inputs"][f] for f in varying}}
-        for q in QUANTITIES:
-            f = (r.get("exponents") or {}).get(q) or {}
-            for suffix, name in zip(stats, ("exponent", "stderr", "systematic")):
-                value = f.get(name)
-                row[q + suffix] = math.nan if value is None else value
-        table.append(row)
-    store.write_csv(out / INDEX_CSV, table,
-                    ["key", "status", *varying, *(q + s for q in QUANTITIES for s in stats)])
+    """sweep.json and sweep.csv: this sweep's scenes, and the finished scenes of
+    other sweeps into the same folder (the index is the folder's, under a lock)."""
+    with store.locked(out / INDEX_LOCK):
+        rows = [entries.get(k) or _entry(s, k, None, "pending") for s, k in zip(scenes, keys)]
+        ours = set(keys)
+        try:
+            earlier = json.loads((out / INDEX_JSON).read_text()).get("scenes", [])
+        except (OSError, ValueError):
+            earlier = []
+        rows += [r for r in earlier if r.get("key") not in ours and r.get("status") == "ok"
+                 and finished(out / "scenes" / r["key"]) is not None]
+        rows = list({r["key"]: r for r in rows}.values())
+        store.write_json(out / INDEX_JSON, {"cache_version": CACHE_VERSION, "scenes": rows})
+        inputs = [r["inputs"] for r in rows]
+        varying = [f for f in inputs[0] if len({json.dumps(i.get(f)) for i in inputs}) > 1]
+        stats = ("", "_stderr", "_systematic")
+        table = []
+        for r in rows:
+            row = {"key": r["key"], "status": r["status"], **{f: r["inputs"].get(f) for f in varying}}
+            for q in QUANTITIES:
+                f = (r.get("exponents") or {}).get(q) or {}
+                for suffix, name in zip(stats, ("exponent", "stderr", "systematic")):
+                    value = f.get(name)
+                    row[q + suffix] = math.nan if value is None else value
+            table.append(row)
+        store.write_csv(out / INDEX_CSV, table,
+                        ["key", "status", *varying, *(q + s for q in QUANTITIES for s in stats)])
+
+
+def _cost(s: Scene) -> int:
+    """A scene's work, in atom-steps of its plan (the Dask priority of its task)."""
+    pl = make_plan(s)
+    return int(pl.grains * pl.steps)
+
+
+def _label(s: Scene) -> str:
+    inputs = s.inputs()
+    label = ", ".join(f"{f}={inputs[f]:g}" for f in ("p", "v_impulse") if inputs[f] is not None)
+    return label + f", grains={inputs['grains'] if inputs['grains'] is not None else 'auto'}"
 
 
 def run(scenes: list[Scene], out, jobs: int | None = None, quiet: bool = False,
-        stream=sys.stderr) -> SweepResult:
-    """Run every scene not yet stored under ``out``; ``jobs`` workers (all cores
-    by default), each a fresh process (spawned, never forked: safe from a
-    notebook or a threaded program)."""
+        stream=sys.stderr, scheduler: str | None = None, cluster: dict | None = None) -> SweepResult:
+    """Run every scene not yet stored under ``out`` on Dask (``jobs.cluster``):
+    the local cluster by default (``jobs`` scene slots, the usable cores
+    otherwise), a running ``scheduler``, or batch-job workers (``cluster``)."""
+    from distributed import as_completed
+    from distributed.scheduler import KilledWorker
+    from . import cluster as engines
     out = store.check_writable(out, index=INDEX_JSON)
     keys = [key(s) for s in scenes]     # plans every scene: bad input is refused before any runs
     (out / "scenes").mkdir(parents=True, exist_ok=True)
-    for stale in (out / "scenes").glob(".*"):   # staging left by a killed sweep (one per folder)
-        shutil.rmtree(stale, ignore_errors=True)
+    for k in dict.fromkeys(keys):            # what killed attempts left (never a live one's)
+        store.clear_stale(out / "scenes" / k)
     entries = {}
     todo = []
     for s, k in zip(scenes, keys):
@@ -234,28 +272,35 @@ def run(scenes: list[Scene], out, jobs: int | None = None, quiet: bool = False,
     progress = Progress(len(set(keys)), len(entries), stream=stream, quiet=quiet)
     _write_index(out, scenes, keys, entries)
     progress.start()
-    jobs = jobs or os.cpu_count() or 1
-    ctx = multiprocessing.get_context("spawn")
-    pool = cf.ProcessPoolExecutor(max_workers=max(1, min(jobs, len(todo) or 1)), mp_context=ctx,
-                                  initializer=_die_with_parent)
+    if not todo:
+        progress.close()
+        return SweepResult(out, [entries[k] for k in dict.fromkeys(keys)])
+    slots = min(jobs or engines.usable_cores(), len(todo))
     try:
-        futures = {pool.submit(_run_one, s, out / "scenes" / k): (s, k) for s, k in todo}
-        for fut in cf.as_completed(futures):
-            s, k = futures[fut]
+        with engines.connect(jobs=slots, scheduler=scheduler, cluster=cluster) as client:
+            link = engines.dashboard(client)
+            if link and not quiet:
+                progress.note(f"Dask dashboard: {link}")
+            # the costliest scenes first, so that the last ones to finish are short
+            futures = {client.submit(_run_one, s, out / "scenes" / k, key=f"scene-{k}",
+                                     pure=False, priority=_cost(s)): (s, k) for s, k in todo}
             try:
-                rec = fut.result()
-            except cf.process.BrokenProcessPool as exc:
-                rec = failed(s, f"worker died: {exc}")
-            entries[k] = _entry(s, k, rec, "computed")
-            _write_index(out, scenes, keys, entries)
-            label = ", ".join(f"{f}={s.inputs()[f]:g}" for f in ("p", "v_impulse") if s.inputs()[f] is not None)
-            grains = s.inputs()["grains"]
-            label += f", grains={grains if grains is not None else 'auto'}"
-            progress.update(rec.ok, "" if rec.ok else f"failed: {label}: {rec.message}")
-    except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
+                for fut in as_completed(futures):
+                    s, k = futures[fut]
+                    worker = None
+                    try:
+                        rec, state, worker = fut.result()
+                    except KilledWorker as exc:
+                        rec, state = failed(s, f"its worker died {engines.RETRIES + 1} times: "
+                                               f"{exc}"), "computed"
+                    except Exception as exc:   # the task could not run at all
+                        rec, state = failed(s, f"{type(exc).__name__}: {exc}"), "computed"
+                    entries[k] = _entry(s, k, rec, state, worker)
+                    _write_index(out, scenes, keys, entries)
+                    progress.update(rec.ok, "" if rec.ok else f"failed: {_label(s)}: {rec.message}")
+            except BaseException:
+                client.cancel(list(futures), force=True)
+                raise
     finally:
         progress.close()
-    pool.shutdown()
     return SweepResult(out, [entries[k] for k in dict.fromkeys(keys)])

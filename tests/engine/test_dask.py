@@ -1,0 +1,180 @@
+"""Sweeps on Dask: a real scheduler and real workers on 127.0.0.1 (``dask
+scheduler`` and ``dask worker`` as subprocesses, no mocks), a worker killed
+in the middle of a scene, the default local cluster, two sweeps into one
+folder at once, and the batch-job script."""
+
+import json
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from granchain.jobs import cluster, sweep
+
+pytestmark = pytest.mark.lammps
+DASK = str(Path(sys.executable).parent / "dask")
+GRID = ["--grains", "300", "--v-impulse", "1e-3,3e-3,1e-2,3e-2"]
+
+
+def granchain(*args, **kwargs):
+    return subprocess.run([sys.executable, "-m", "granchain", *args], capture_output=True,
+                          text=True, timeout=600, **kwargs)
+
+
+def index(out: Path) -> list[dict]:
+    return json.loads((out / sweep.INDEX_JSON).read_text())["scenes"]
+
+
+def check_complete(out: Path, entries):
+    """Every entry ok, its folder a complete run whose record says ok."""
+    for e in entries:
+        assert e["status"] == "ok", e
+        assert sweep.finished(out / "scenes" / e["key"]) is not None, e["key"]
+    stored = {p.name for p in (out / "scenes").iterdir() if not p.name.startswith(".")}
+    assert stored == {e["key"] for e in entries}
+
+
+@pytest.fixture
+def dask_cluster(tmp_path):
+    """``dask scheduler`` and two ``dask worker`` processes (one thread each) on
+    127.0.0.1; yields (address, worker processes' parents)."""
+    sched_file = tmp_path / "scheduler.json"
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "True"}
+    procs = [subprocess.Popen([DASK, "scheduler", "--host", "127.0.0.1", "--port", "0",
+                               "--no-dashboard", "--scheduler-file", str(sched_file)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)]
+    try:
+        deadline = time.time() + 60
+        while not sched_file.exists() and time.time() < deadline:
+            time.sleep(0.2)
+        address = json.loads(sched_file.read_text())["address"]
+        for _ in range(2):
+            procs.append(subprocess.Popen(
+                [DASK, "worker", address, "--nthreads", "1", "--nworkers", "1", "--host",
+                 "127.0.0.1", "--no-dashboard"], stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL, env=env))
+        from distributed import Client
+        with Client(address, timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for p in procs[::-1]:
+            p.send_signal(signal.SIGTERM)
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+
+
+def running_scene_pid(out: Path, timeout: float = 120.0) -> int:
+    """The pid of a worker process building a scene (its staging folder's lock
+    holds it), once one is part-way through."""
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        for lock in (out / "scenes").glob(".*.partial-*/.staging.lock"):
+            text = lock.read_text().strip() if lock.exists() else ""
+            if text and any(lock.parent.glob("probes.0.dump")):   # LAMMPS is running
+                return int(text)
+        time.sleep(0.05)
+    raise AssertionError("no scene was seen running")
+
+
+@pytest.mark.slow
+def test_a_sweep_on_a_running_scheduler_survives_a_killed_worker(tmp_path, dask_cluster):
+    out = tmp_path / "S"
+    sweep_proc = subprocess.Popen([sys.executable, "-m", "granchain", "sweep", *GRID, "--out",
+                                   str(out), "--scheduler", dask_cluster, "--quiet"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    pid = running_scene_pid(out)
+    assert pid != sweep_proc.pid
+    os.kill(pid, signal.SIGKILL)                        # a worker dies in the middle of a scene
+    time.sleep(0.5)
+    assert not Path(f"/proc/{pid}").exists() or "zombie" in Path(f"/proc/{pid}/status").read_text().lower()
+    stdout, stderr = sweep_proc.communicate(timeout=600)
+    assert sweep_proc.returncode == 0, stderr
+    entries = index(out)
+    assert len(entries) == 4
+    check_complete(out, entries)
+    workers = {e["worker"] for e in entries}
+    assert all(w.startswith("tcp://127.0.0.1:") for w in workers)   # each computed by a worker
+    assert all(e["source"] == "computed" for e in entries)
+
+
+def test_the_default_local_cluster_runs_a_sweep(tmp_path):
+    out = tmp_path / "L"
+    res = granchain("sweep", *GRID, "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    assert "Dask dashboard: http://127.0.0.1:" in res.stderr
+    entries = index(out)
+    check_complete(out, entries)
+    assert all(e["worker"].startswith("tcp://127.0.0.1:") for e in entries)
+    again = granchain("sweep", *GRID, "--out", str(out), "--quiet")   # nothing left to do
+    assert again.returncode == 0 and {e["source"] for e in index(out)} == {"cached"}
+
+
+@pytest.mark.slow
+def test_two_sweeps_into_one_folder_at_once(tmp_path):
+    """Overlapping grids, at the same time: both finish, every scene is computed
+    once (by one of them; the other finds it done), the index holds the union."""
+    out = tmp_path / "S"
+    a = subprocess.Popen([sys.executable, "-m", "granchain", "sweep", "--grains", "300",
+                          "--v-impulse", "1e-3,3e-3,1e-2", "--out", str(out), "--jobs", "1",
+                          "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    b = subprocess.Popen([sys.executable, "-m", "granchain", "sweep", "--grains", "300",
+                          "--v-impulse", "3e-3,1e-2,3e-2", "--out", str(out), "--jobs", "1",
+                          "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    counts = []
+    for proc in (a, b):
+        stdout, err = proc.communicate(timeout=600)
+        assert proc.returncode == 0, err
+        found = re.search(r"\((\d+) scenes: (\d+) computed, (\d+) computed by another sweep, "
+                          r"(\d+) reused, (\d+) failed\)", stdout)
+        counts.append([int(x) for x in found.groups()])
+    assert [c[0] for c in counts] == [3, 3] and all(c[4] == 0 for c in counts)
+    assert sum(c[1] for c in counts) == 4                    # every scene once, by one sweep
+    assert sum(c[1] + c[2] + c[3] for c in counts) == 6      # the overlap found done by the other
+    entries = index(out)
+    assert len(entries) == 4
+    check_complete(out, entries)
+    assert not list((out / "scenes").glob(".*.partial-*"))   # no attempt left half-done
+
+
+def test_a_batch_job_script_is_printed_by_dry_run(tmp_path):
+    res = granchain("sweep", *GRID, "--out", str(tmp_path / "S"), "--cluster", "slurm",
+                    "--cluster-jobs", "8", "--cluster-cores", "16", "--cluster-queue", "normal",
+                    "--dry-run")
+    assert res.returncode == 0, res.stderr
+    script = res.stdout
+    assert script.startswith("#!/usr/bin/env bash")
+    assert "#SBATCH --cpus-per-task=16" in script and "#SBATCH -p normal" in script
+    assert "dask_worker" in script and "--nworkers 16" in script and "--nthreads 1" in script
+    assert not (tmp_path / "S").exists()                     # nothing run, nothing written
+    pbs = granchain("reproduce", "--cluster", "pbs", "--dry-run")
+    assert pbs.returncode == 0 and "#PBS" in pbs.stdout
+
+
+def test_without_dask_jobqueue_a_cluster_says_how_to_install_it(tmp_path):
+    program = ("import sys; sys.modules['dask_jobqueue'] = None\n"
+               "from granchain.cli import main\n"
+               f"sys.exit(main(['sweep', '--grains', '300', '--out', {str(tmp_path / 'S')!r}, "
+               "'--cluster', 'slurm', '--dry-run']))")
+    res = subprocess.run([sys.executable, "-c", program], capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 2
+    assert len(res.stderr.splitlines()) == 1 and "pip install 'granchain[cluster]'" in res.stderr
+    assert "Traceback" not in res.stderr and not (tmp_path / "S").exists()
+
+
+@pytest.mark.unit
+def test_the_local_cluster_counts_the_cores_this_process_may_use():
+    program = "from granchain.jobs.cluster import usable_cores; print(usable_cores())"
+    one = subprocess.run(["taskset", "-c", "0", sys.executable, "-c", program],
+                         capture_output=True, text=True, timeout=60)
+    assert one.returncode == 0 and one.stdout.strip() == "1"
+    assert cluster.usable_cores() == len(os.sched_getaffinity(0))
