@@ -178,3 +178,58 @@ def test_the_local_cluster_counts_the_cores_this_process_may_use():
                          capture_output=True, text=True, timeout=60)
     assert one.returncode == 0 and one.stdout.strip() == "1"
     assert cluster.usable_cores() == len(os.sched_getaffinity(0))
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every process below ``pid``, from /proc's parent ids."""
+    parents = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        parents[int(stat.parent.name)] = int(fields[1])
+    out, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        for child, parent in parents.items():
+            if parent == p and child not in out:
+                out.add(child)
+                todo.append(child)
+    return out
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return "zombie" not in Path(f"/proc/{pid}/status").read_text().lower()
+    except OSError:
+        return False
+
+
+@pytest.mark.slow
+def test_ctrl_c_ends_a_sweep_cleanly(tmp_path):
+    """SIGINT mid-sweep: exit 130 with one line, the finished scenes kept whole,
+    the local cluster's workers stopped, nothing half-published."""
+    out = tmp_path / "S"
+    proc = subprocess.Popen([sys.executable, "-m", "granchain", "sweep", "--grains", "400",
+                             "--v-impulse", "1e-3,2e-3,3e-3,5e-3,1e-2,2e-2", "--out", str(out),
+                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    done = []
+    while time.time() < deadline and not done:
+        done = [p for p in (out / "scenes").glob("[0-9a-f]*") if sweep.finished(p) is not None] \
+            if (out / "scenes").exists() else []
+        time.sleep(0.1)
+    assert done, "no scene finished in time"
+    workers = _descendants(proc.pid)
+    assert workers
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    assert "interrupted; finished scenes are kept" in stderr.strip().splitlines()[-1]
+    time.sleep(2)
+    assert not [p for p in workers if _alive(p)]            # the workers are stopped
+    for p in (out / "scenes").iterdir():                     # published scenes are whole
+        if not p.name.startswith("."):
+            assert sweep.finished(p) is not None, p
+    assert {p.name for p in done} <= {e["key"] for e in index(out) if e["status"] == "ok"}
