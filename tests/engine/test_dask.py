@@ -211,9 +211,9 @@ def test_ctrl_c_ends_a_sweep_cleanly(tmp_path):
     """SIGINT mid-sweep: exit 130 with one line, the finished scenes kept whole,
     the local cluster's workers stopped, nothing half-published."""
     out = tmp_path / "S"
-    proc = subprocess.Popen([sys.executable, "-m", "granchain", "sweep", "--grains", "400",
-                             "--v-impulse", "1e-3,2e-3,3e-3,5e-3,1e-2,2e-2", "--out", str(out),
-                             "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen([sys.executable, "-m", "granchain", "sweep", "--grains", "800",
+                             "--v-impulse", "1e-3:1e-1:10", "--out", str(out), "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 300
     done = []
     while time.time() < deadline and not done:

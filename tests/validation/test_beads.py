@@ -233,3 +233,15 @@ def test_what_the_papers_program_units_describe():
     assert u.acceleration == pytest.approx(9.799, rel=1e-4)
     assert theory.weak_exponents(1.5)["velocity"] == -0.25
     assert granchain.Scene().units == "program"
+
+
+@pytest.mark.unit
+def test_a_users_material_wins_over_an_alias(tmp_path):
+    """A materials.toml entry named like an alias (glass) is the one looked up."""
+    from granchain.model import materials
+    (tmp_path / "m.toml").write_text('[glass]\nyoung_modulus = "62 GPa"\npoisson = 0.2\n'
+                                     'density = "2.2 g/cm^3"\n')
+    table = materials.load(tmp_path / "m.toml")
+    assert materials.lookup("glass", table).young_modulus == 62e9
+    assert materials.lookup("Soda-Lime Glass", table).young_modulus == 69e9
+    assert materials.lookup("aluminum", table).name == "aluminium"

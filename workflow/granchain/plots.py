@@ -23,12 +23,13 @@ def _axes(ax, figsize=(6.4, 4.2)):
     return ax if ax is not None else figure(figsize).add_subplot()
 
 
-def snapshots(times, velocity, scene, ax=None, count: int = 5, units: str = "program units"):
+def snapshots(times, velocity, scene, ax=None, count: int = 5, units: str = "program units",
+              first_grain: int = 1):
     """Fig. 1 style: grain velocity against depth at a few of the snapshot
     ``times`` (S,); ``velocity`` is (S, N)."""
     ax = _axes(ax)
     n = len(times)
-    depth = np.arange(1, velocity.shape[1] + 1)
+    depth = np.arange(first_grain, first_grain + velocity.shape[1])
     for k in np.unique(np.linspace(0, n - 1, min(count, n)).round().astype(int)) if n else []:
         ax.plot(depth, velocity[k], lw=0.8, label=f"t = {times[k]:.3g}")
     ax.set_xlabel("depth h (grains from the top)")

@@ -90,21 +90,21 @@ class RunRecord:
         store.write_json(Path(folder) / FILE, self.to_json())
 
     @classmethod
-    def load(cls, folder) -> "RunRecord":
+    def load(cls, folder, probes: bool = True) -> "RunRecord":
         """The record stored in ``folder`` (raises OSError or ValueError if it is
-        missing or is not a record)."""
+        missing or is not a record), with its probe arrays unless ``probes=False``."""
         folder = Path(folder)
         doc = json.loads((folder / FILE).read_text())
         scene = dict(doc["scene"])
         derived = scene.pop("derived")
-        probes = None
-        if (folder / PROBES).exists():
+        arrays = None
+        if probes and (folder / PROBES).exists():
             with np.load(folder / PROBES) as z:
-                probes = {k: z[k] for k in z.files}
+                arrays = {k: z[k] for k in z.files}
         return cls(status=doc["status"], out=folder, inputs=scene, derived=derived,
                    exponents=doc.get("exponents") or {}, theory_weak=doc.get("theory_weak") or {},
                    crosscheck=doc.get("crosscheck") or {}, timings=doc.get("timings") or {},
-                   files=doc.get("files") or {}, failure=doc.get("failure"), probes=probes)
+                   files=doc.get("files") or {}, failure=doc.get("failure"), probes=arrays)
 
     def with_out(self, out: Path) -> "RunRecord":
         return dataclasses.replace(self, out=out)

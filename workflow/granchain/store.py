@@ -14,6 +14,7 @@ import math
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -133,11 +134,18 @@ def check_writable(out: Path, replace: bool = False, index: str | None = None,
 
 
 LOCK = ".staging.lock"    # in a staging folder, locked while its process builds it
+SETUP_STALE_S = 60.0      # a folder still being set up after this long was left by a kill
 
 
 def clear_stale(out: Path) -> None:
     """Remove the staging folders beside ``out`` that a killed process left: the
     lock of a folder whose process is gone is free (the system releases it)."""
+    for old in out.parent.glob(f".{glob.escape(out.name)}.setup-*"):
+        try:
+            if time.time() - old.stat().st_mtime > SETUP_STALE_S:   # killed while being made
+                shutil.rmtree(old, ignore_errors=True)
+        except OSError:
+            continue
     for old in out.parent.glob(f".{glob.escape(out.name)}.partial-*"):
         try:
             fd = os.open(old / LOCK, os.O_RDWR)
@@ -158,11 +166,15 @@ def staging(out: Path):
     a later staging of ``out`` if its process is killed."""
     out.parent.mkdir(parents=True, exist_ok=True)
     clear_stale(out)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
-    lock = os.open(tmp / LOCK, os.O_CREAT | os.O_RDWR, 0o600)
+    # made under another name and renamed once locked: a folder named .partial- is
+    # never seen before its lock is held, so clear_stale cannot take a live one
+    setup = Path(tempfile.mkdtemp(prefix=f".{out.name}.setup-", dir=out.parent))
+    lock = os.open(setup / LOCK, os.O_CREAT | os.O_RDWR, 0o600)
+    fcntl.flock(lock, fcntl.LOCK_EX)
+    os.write(lock, f"{os.getpid()}\n".encode())   # who builds it (for a person, or a test)
+    tmp = setup.with_name(setup.name.replace(".setup-", ".partial-", 1))
+    os.rename(setup, tmp)
     try:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        os.write(lock, f"{os.getpid()}\n".encode())   # who builds it (for a person, or a test)
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)

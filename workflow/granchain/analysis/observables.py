@@ -152,8 +152,10 @@ class Peaks:
             yield {c: cols[c][k] for c in COLUMNS}
 
 
-def lobe_width(v: np.ndarray, fraction: float = LEAD_FRACTION) -> tuple[float, float]:
-    """Depth of the peak and FWHM in grains of the deepest lobe of a snapshot v(n).
+def lobe_width(v: np.ndarray, fraction: float = LEAD_FRACTION,
+               first_grain: int = 1) -> tuple[float, float]:
+    """Depth of the peak and FWHM in grains of the deepest lobe of a snapshot v(n)
+    (column 0 is grain ``first_grain``: 1, or 0 for a striker).
 
     The lobe is the deepest local maximum reaching ``fraction`` of the
     snapshot's maximum; both half-height crossings are interpolated.
@@ -176,7 +178,7 @@ def lobe_width(v: np.ndarray, fraction: float = LEAD_FRACTION) -> tuple[float, f
     x_left = a + (half - v[a]) / (v[a + 1] - v[a])
     b = k + right[0]
     x_right = b - 1 + (v[b - 1] - half) / (v[b - 1] - v[b])
-    depth = k - off + 1.0          # grains are 1-based; off is along the reversed axis
+    depth = k - off + first_grain  # column k is grain k + first_grain; off is along the reversed axis
     return float(depth), float(x_right - x_left)
 
 
@@ -217,12 +219,13 @@ def measure_probes(time, grain, velocity, displacement, v_impulse: float) -> Pea
                  width_depth=empty, width_grains=empty, **out)
 
 
-def snapshot_widths(snapshot_velocity, v_impulse: float) -> tuple[np.ndarray, np.ndarray]:
+def snapshot_widths(snapshot_velocity, v_impulse: float,
+                    first_grain: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """(depth, FWHM) of the leading lobe in every snapshot where it is complete."""
     wd, ww = [], []
     if v_impulse > 0:
         for snap in snapshot_velocity:
-            d, w = lobe_width(snap)
+            d, w = lobe_width(snap, first_grain=first_grain)
             if np.isfinite(d) and np.isfinite(w) and w > 0:
                 wd.append(d)
                 ww.append(w)

@@ -66,7 +66,7 @@ def contact_forces(plan, start_overlaps, sensors, moved) -> np.ndarray:
     contact). ``start_overlaps`` (N,) are the deck's overlaps at t = 0,
     ``sensors`` the 0-based indices of the grains whose displacement from the
     start ``moved`` (T, S) holds (every probe and its neighbours). Above the
-    chain's top grain is the precompression's push (a striker is a contact)."""
+    chain's grain 1 acts the precompression's push (with a striker, beside its contact)."""
     st, p = plan.statics, plan.scene.p
     column = {int(i): k for k, i in enumerate(sensors)}
     etas = np.asarray(st.etas, float)
@@ -80,9 +80,11 @@ def contact_forces(plan, start_overlaps, sensors, moved) -> np.ndarray:
         return etas[i] * np.maximum(delta, 0.0) ** p
 
     out = []
+    top = int(st.index(1))                      # the chain's grain 1, pushed by the precompression
     for i in st.index(plan.schedule.probe_grains):
         i = int(i)
-        above = below(i - 1) if i > 0 else np.full(moved.shape[0], st.precompression
-                                                    if st.first_grain == 1 else 0.0)
+        above = below(i - 1) if i > 0 else np.zeros(moved.shape[0])
+        if i == top:
+            above = above + st.precompression
         out.append(0.5 * (above + below(i)))
     return np.stack(out, axis=1) if out else np.zeros((moved.shape[0], 0))

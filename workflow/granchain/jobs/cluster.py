@@ -45,25 +45,20 @@ def _die_with_parent() -> None:
         pass
 
 
-def _die_with_sweep_plugins():
-    """Dask plugins for the nannies and the workers of the local cluster: a sweep
-    that is killed takes its workers with it (a running scheduler's workers are
-    their owner's and are left alone)."""
-    from distributed.diagnostics.plugin import NannyPlugin, WorkerPlugin
-
-    class Nanny(NannyPlugin):
-        name = "granchain-nanny-dies-with-sweep"
-
-        def setup(self, nanny):
-            _die_with_parent()
+def _die_with_sweep_plugin():
+    """A Dask plugin for the workers of the local cluster: a sweep that is killed
+    takes its workers with it. (The local cluster's nannies run inside the
+    sweep's own process, so the worker processes are its children; a running
+    scheduler's workers are their owner's and are left alone.)"""
+    from distributed.diagnostics.plugin import WorkerPlugin
 
     class Worker(WorkerPlugin):
-        name = "granchain-worker-dies-with-nanny"
+        name = "granchain-worker-dies-with-sweep"
 
         def setup(self, worker):
             _die_with_parent()
 
-    return Nanny(), Worker()
+    return Worker()
 
 
 def usable_cores() -> int:
@@ -177,8 +172,7 @@ def connect(jobs: int | None = None, scheduler: str | None = None, cluster: dict
         try:
             client = Client(backend)
             if cluster is None:
-                for plugin in _die_with_sweep_plugins():
-                    client.register_plugin(plugin)
+                client.register_plugin(_die_with_sweep_plugin())
             try:
                 yield client
             finally:

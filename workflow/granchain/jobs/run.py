@@ -163,7 +163,9 @@ def units_record(plan: Plan) -> dict:
     si = u.system == "si"
     unit = {"time": "s" if si else "program time", "velocity": "m/s" if si else "program velocity",
             "length": "m" if si else "program length", "force": "N" if si else "program force"}
-    return {**u.record(), "columns": {
+    return {**u.record(),
+            "derived": "the run's own units above (scene.json derived: steps, time step, overlaps)",
+            "columns": {
         "probes.npz": {"time": unit["time"], "grain": "grain number (0 is a striker)",
                        "velocity": unit["velocity"], "displacement": unit["length"],
                        "force": unit["force"]},
@@ -199,14 +201,15 @@ def _analyse(plan: Plan, lay: deck.Layout, tmp: Path, ref, traj, progress):
     traj = traj.in_units(u)
     label = "SI" if u.system == "si" else "program units"
     v0 = _impulse_velocity(plan)
-    plots.save(plots.snapshots(traj.snapshot_time, traj.snapshot_velocity, plan.scene, units=label),
-               tmp / FILES["snapshots_png"])
+    plots.save(plots.snapshots(traj.snapshot_time, traj.snapshot_velocity, plan.scene, units=label,
+                               first_grain=plan.statics.first_grain), tmp / FILES["snapshots_png"])
     peaks = observables.measure_probes(traj.time, traj.grain, traj.velocity, traj.displacement, v0)
     progress("fits and plots")
     # Fig. 2 needs velocity and displacement fits only (milliseconds; refitted with widths below)
     plots.save(plots.peaks(peaks, fits.fit_peaks(peaks, plan), plan.scene, units=label),
                tmp / FILES["peaks_png"])
-    peaks = observables.with_widths(peaks, *observables.snapshot_widths(traj.snapshot_velocity, v0))
+    peaks = observables.with_widths(peaks, *observables.snapshot_widths(
+        traj.snapshot_velocity, v0, plan.statics.first_grain))
     return traj, peaks, check
 
 

@@ -93,7 +93,7 @@ def key(scene: Scene) -> str:
 def finished(folder: Path) -> record.RunRecord | None:
     """The stored record of a complete scene that passed, or None."""
     try:
-        rec = record.RunRecord.load(folder)
+        rec = record.RunRecord.load(folder, probes=False)
     except (OSError, ValueError, KeyError, TypeError):
         return None
     return rec if rec.ok else None
@@ -282,7 +282,10 @@ def run(scenes: list[Scene], out, jobs: int | None = None, quiet: bool = False,
             if link and not quiet:
                 progress.note(f"Dask dashboard: {link}")
             # the costliest scenes first, so that the last ones to finish are short
-            futures = {client.submit(_run_one, s, out / "scenes" / k, key=f"scene-{k}",
+            # the folder is part of the task's name: on a shared scheduler two sweeps
+            # into different folders never share a task
+            tag = hashlib.sha256(str(out).encode()).hexdigest()[:8]
+            futures = {client.submit(_run_one, s, out / "scenes" / k, key=f"scene-{k}-{tag}",
                                      pure=False, priority=_cost(s)): (s, k) for s, k in todo}
             try:
                 for fut in as_completed(futures):

@@ -142,7 +142,8 @@ def load(path) -> dict[str, Material]:
 
 def lookup(name: str, table: dict[str, Material], option: str = "material") -> Material:
     key = name.strip().lower()
-    key = ALIASES.get(key, key)
+    if key not in table:                    # a user's own entry wins over an alias
+        key = ALIASES.get(key, key)
     if key not in table:
         raise InputError(option, name, f"expected one of {', '.join(sorted(table))} "
                                        "(or add it in a materials.toml)")

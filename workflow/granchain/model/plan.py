@@ -406,7 +406,8 @@ def _plan(s: Scene, st: Statics) -> Plan:
                     omega_max=omega_max,
                     stability_limit=stability_limit, signal_omega=signal_omega,
                     top_period=top_period,
-                    contacts_stay_closed=st.gravity > 0.0 and dynamic < float(np.min(st.start)),
+                    contacts_stay_closed=(st.gravity > 0.0 or st.precompression > 0.0)
+                    and dynamic < float(np.min(st.start)),
                     strongly_nonlinear=dynamic > floor)
 
     # -- the checks that need the bounds

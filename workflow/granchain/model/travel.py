@@ -59,8 +59,9 @@ class Travel:
         sound speed.
         """
         t = self.travel_time(h, v_grain=0.5 * self.statics.velocity)
-        if self.statics.gravity > 0.0:
-            c = float(np.interp(h, np.arange(1, self.grains + 1), self.sound_speed))
+        if self.statics.gravity > 0.0 or self.statics.precompression > 0.0:   # a loaded chain
+            first = self.statics.first_grain       # grain numbers of the integrated grains
+            c = float(np.interp(h, np.arange(first, first + self.grains), self.sound_speed))
             t += PEAK_LAG_GRAINS * (h + 1.0) ** (1.0 / 3.0) / c
         return t
 
