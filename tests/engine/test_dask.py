@@ -206,6 +206,13 @@ def _alive(pid: int) -> bool:
         return False
 
 
+def _interruptible():
+    """In the child: SIGINT delivered and handled as a terminal's Ctrl-C would be,
+    whatever this test process blocks or ignores (both are inherited)."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 @pytest.mark.slow
 def test_ctrl_c_ends_a_sweep_cleanly(tmp_path):
     """SIGINT mid-sweep: exit 130 with one line, the finished scenes kept whole,
@@ -213,7 +220,8 @@ def test_ctrl_c_ends_a_sweep_cleanly(tmp_path):
     out = tmp_path / "S"
     proc = subprocess.Popen([sys.executable, "-m", "granchain", "sweep", "--grains", "800",
                              "--v-impulse", "1e-3:1e-1:10", "--out", str(out), "--quiet"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=_interruptible)
     deadline = time.time() + 300
     done = []
     while time.time() < deadline and not done:
