@@ -21,13 +21,6 @@ import math
 
 from ..errors import InputError
 
-# what each dimensional input measures, as pint dimensionalities
-DIMENSIONS = {
-    "length": "[length]", "mass": "[mass]", "time": "[time]", "velocity": "[length] / [time]",
-    "acceleration": "[length] / [time] ** 2", "force": "[mass] * [length] / [time] ** 2",
-    "pressure": "[mass] / [length] / [time] ** 2", "density": "[mass] / [length] ** 3",
-    "hertz constant": "[mass] / [length] ** 0.5 / [time] ** 2",
-}
 _EXAMPLE = {"length": "8 mm", "velocity": "0.5 m/s", "pressure": "200 GPa", "density": "7.8 g/cm^3",
             "acceleration": "9.81 m/s^2", "force": "1 N", "time": "1 ms", "mass": "2 g"}
 SI = {"length": "m", "mass": "kg", "time": "s", "velocity": "m/s", "acceleration": "m/s**2",
@@ -100,20 +93,9 @@ class Units:
     def acceleration(self) -> float:
         return self.length / self.time ** 2
 
-    @property
-    def hertz_constant(self) -> float:
-        """Unit of eta in F = eta delta**(3/2): force / length**1.5."""
-        return self.scale_p(1.5)
-
     def scale_p(self, p: float) -> float:
         """Unit of eta in F = eta delta**p: force / length**p."""
         return self.force / self.length ** p
-
-    def scale(self, dimension: str) -> float:
-        """SI value of one unit of ``dimension`` (a key of DIMENSIONS)."""
-        return {"length": self.length, "mass": self.mass, "time": self.time,
-                "velocity": self.velocity, "acceleration": self.acceleration,
-                "force": self.force, "hertz constant": self.hertz_constant}[dimension]
 
     def record(self) -> dict:
         return {"system": self.system, "length_m": self.length, "mass_kg": self.mass,
@@ -123,7 +105,6 @@ class Units:
 # the paper's program units: 1e-5 m, 2.36e-5 kg, 1.0102e-3 s, so that g = 1
 PROGRAM = Units(length=1e-5, mass=2.36e-5, time=1.0102e-3, system="program")
 PROGRAM_DIAMETER = 100.0      # a physical chain's top grain is 100 length units across
-EARTH_GRAVITY = 9.81          # m/s**2, a physical scene's default
 PAPER_ETA = 5657.0            # the horizontal chain's time unit makes the top contact this stiff
 
 
