@@ -46,6 +46,7 @@ OTHER = {
     "table_spacing": ({}, "r"),
     "pair": ({}, "lepton"),
     "precompression": ({}, 50.0),
+    "window": ({}, False),
     "units": ({}, "si"),
     "chain": ({"units": "si", "grains": None, "gravity": 9.81, "v_impulse": 0.01}, STEEL),
 }

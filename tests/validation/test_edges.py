@@ -267,7 +267,7 @@ def test_p3_crosscheck_and_energy(tmp_path, v_impulse):
     cc = rec.crosscheck
     assert cc["status"] == "passed"
     steps, total, magnitude = lammps.read_log(rec.out / deck.LOG)[:3]
-    assert list(steps) == [0, *pl.schedule.segment_ends]
+    assert list(steps) == [0, *(r.end for segment in deck.runs(pl) for r in segment)]
     e_imp = energy.impulse_energy(pl)
     bound = (2.0 * math.pi / pl.bounds.top_period * pl.dt) ** 2 / 4.0
     rounding = 16.0 * np.finfo(float).eps * float(np.max(magnitude)) / e_imp

@@ -22,15 +22,16 @@ from pathlib import Path
 
 import numpy as np
 
-from ..model import budget, contact
+from ..model import budget, contact, window
 from ..model.plan import Plan, refusing_extremes
 
 INPUT = "in.granchain"
 DATA = "chain.data"
 TABLE = "contact.table"
 # the run is cut into segments (plan.schedule.segment_ends); segment k writes its
-# own dump files, complete (closed by undump) as soon as segment k + 1 starts
-SCHEDULE = "snapshots.{k}.steps"
+# own dump files, complete (closed by undump) as soon as segment k + 1 starts; a
+# segment is one ``run``, or several where the window grows (``runs``)
+SCHEDULE = "snapshots.{k}.{j}.steps"    # run j of segment k
 PROBE_DUMP = "probes.{k}.dump"
 SNAPSHOT_DUMP = "snapshots.{k}.dump"
 LOG = "log.lammps"
@@ -331,7 +332,76 @@ def sensor_atoms(plan: Plan) -> np.ndarray:
     return np.unique(around[(around >= 1) & (around <= plan.grains)])
 
 
-def segment_lines(plan: Plan, k: int, start: int, end: int, snaps: list[int]) -> list[str]:
+def window_lines(n: int, first: bool = False) -> list[str]:
+    """Grains 1..n move from here on (``model.window``); the rest, the floor
+    among them, stay at their equilibrium, out of the pair list."""
+    return [f"group           moving id 1:{n}",
+            *([] if first else ["group           resting clear"]),
+            "group           resting subtract all moving"]
+
+
+def window_setup(blocks: list[tuple[int, int]] | None) -> list[str]:
+    """The integrator's fix: on the window's grains (``deck_blocks``), or the chain."""
+    if not blocks:
+        return ["fix             move chain nve"]
+    return ["# a window: each run integrates grains 1..n, those the signal can have",
+            "# reached; pairs of two resting grains are left out of the pair list",
+            *window_lines(blocks[0][1], first=True),
+            "neigh_modify    exclude group resting resting",
+            "fix             move moving nve"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Run:
+    """One ``run`` command of the deck: run ``j`` of segment ``k``, steps
+    ``start`` to ``end``, on grains ``1..grains`` (None: the chain; ``grown``:
+    the window grows as it starts), with the snapshot steps it takes."""
+    k: int
+    j: int
+    start: int
+    end: int
+    grains: int | None
+    grown: bool
+    snaps: tuple[int, ...]
+
+    @property
+    def schedule(self) -> str:
+        return SCHEDULE.format(k=self.k, j=self.j)
+
+
+def runs(plan: Plan) -> list[list[Run]]:
+    """The deck's runs, segment by segment: one per window block in a segment
+    (``deck_blocks``), one per segment without a window. Snapshot steps go to
+    the run that ends on or after them (each run has its own schedule: LAMMPS
+    reads a dump's step variable afresh as every run starts)."""
+    blocks = deck_blocks(plan) or []
+    out, start = [], 0
+    for k, (end, snaps) in enumerate(zip(plan.schedule.segment_ends, segment_snapshots(plan))):
+        mine = [(i, e, n) for i, (e, n) in enumerate(blocks) if start < e <= end]
+        if not mine:
+            mine = [(None, end, None)]
+        seg, at = [], start
+        for j, (i, e, n) in enumerate(mine):
+            grown = i is not None and i > 0 and blocks[i - 1][1] != n
+            seg.append(Run(k, j, at, e, n, grown, tuple(x for x in snaps if at < x <= e)))
+            at = e
+        out.append(seg)
+        start = end
+    return out
+
+
+def schedule_files(plan: Plan) -> dict[str, str]:
+    """The snapshot schedule of every run that takes snapshots, by file name."""
+    return {r.schedule: schedule_text(list(r.snaps), r.end)
+            for seg in runs(plan) for r in seg if r.snaps}
+
+
+def segment_lines(plan: Plan, segment: list[Run]) -> list[str]:
+    """A segment of the run: its probe dump, and each of its runs with the
+    window it integrates and the snapshots it takes (appended to the
+    segment's one snapshot file)."""
+    first = segment[0]
+    k, start, end = first.k, first.start, segment[-1].end
     lines = [
         f"# segment {k}: steps {start} to {end}",
         f"dump            probes sensors custom {plan.budget.sample_every} {PROBE_DUMP.format(k=k)} "
@@ -339,17 +409,23 @@ def segment_lines(plan: Plan, k: int, start: int, end: int, snaps: list[int]) ->
         "dump_modify     probes sort id format float %.17g"
         + (f" delay {start + 1}" if start else ""),   # step `start` closed the last segment
     ]
-    if snaps:
-        lines += [
-            f"variable        snapfile file {SCHEDULE.format(k=k)}",
-            "variable        snapstep equal next(snapfile)",
-            f"dump            snapshots chain custom 1 {SNAPSHOT_DUMP.format(k=k)} id x y z vz",
-            "dump_modify     snapshots sort id format float %.17g every v_snapstep first no",
-        ]
-    lines.append(f"run             {end - start}")
+    written = False
+    for r in segment:
+        if r.grown:
+            lines += window_lines(r.grains)
+        if r.snaps:
+            lines += [
+                f"variable        snapfile file {r.schedule}",
+                "variable        snapstep equal next(snapfile)",
+                f"dump            snapshots chain custom 1 {SNAPSHOT_DUMP.format(k=k)} id x y z vz",
+                "dump_modify     snapshots sort id format float %.17g every v_snapstep first no"
+                + (" append yes" if written else ""),
+            ]
+        lines.append(f"run             {r.end - r.start}")
+        if r.snaps:
+            lines += ["undump          snapshots", "variable        snapfile delete"]
+            written = True
     lines.append("undump          probes")
-    if snaps:
-        lines += ["undump          snapshots", "variable        snapfile delete"]
     return lines + [""]
 
 
@@ -386,21 +462,24 @@ def _extra_output(plan: Plan, style: Style) -> list[str]:
     return lines
 
 
-def setup_text(plan: Plan, lay: Layout, style: Style = TAILORED) -> str:
+def setup_text(plan: Plan, lay: Layout, style: Style = TAILORED, windowed: bool = True) -> str:
     """The deck up to its first run: atoms, contact, neighbours, fixes, step,
     output. Every ``run`` prints the total energy (kinetic, pair, gravity's
-    field) at its first and last step, to 17 digits (see ``energy``)."""
+    field) at its first and last step, to 17 digits (see ``energy``).
+    ``windowed=False``: the whole chain integrated, whatever the scene's window."""
     scene, st = plan.scene, plan.statics
     n = plan.grains
+    blocks = deck_blocks(plan) if windowed else None
     probes = " ".join(str(int(g)) for g in st.index(plan.schedule.probe_grains) + 1)
     sensors = " ".join(str(int(a)) for a in sensor_atoms(plan))
     d0 = lay.diameter
     equal = not isinstance(st.mass, np.ndarray)
+    weighed = "moving" if blocks else "chain"     # a resting grain's weight changes nothing
     if equal:
         weight = st.mass * st.gravity
-        gravity = f"fix             gravity chain addforce 0.0 0.0 {fmt(weight)}"
+        gravity = f"fix             gravity {weighed} addforce 0.0 0.0 {fmt(weight)}"
     else:          # the weight of each grain, m g, and its energy, from one field
-        gravity = f"fix             gravity chain gravity {fmt(st.gravity)} vector 0.0 0.0 1.0"
+        gravity = f"fix             gravity {weighed} gravity {fmt(st.gravity)} vector 0.0 0.0 1.0"
     pressed = []
     if st.precompression > 0.0:
         pressed = [f"group           pressed id {int(st.index(1)) + 1}",
@@ -446,7 +525,7 @@ def setup_text(plan: Plan, lay: Layout, style: Style = TAILORED) -> str:
         "group           top id 1",
         f"group           probes id {probes}",
         f"group           sensors id {sensors}",
-        "fix             move chain nve",
+        *window_setup(blocks),
         gravity,
         *pressed,
         "compute         disp sensors displace/atom",
@@ -459,12 +538,17 @@ def setup_text(plan: Plan, lay: Layout, style: Style = TAILORED) -> str:
     return "\n".join(lines)
 
 
+def deck_blocks(plan: Plan) -> list[tuple[int, int]] | None:
+    """The window's blocks for the deck (``model.window.blocks``), None when
+    the whole chain moves from the start."""
+    blocks = window.blocks(plan)
+    return None if blocks[0][1] >= plan.grains else blocks
+
+
 def input_text(plan: Plan, lay: Layout, style: Style = TAILORED) -> str:
     lines = [setup_text(plan, lay, style)]
-    start = 0
-    for k, (end, snaps) in enumerate(zip(plan.schedule.segment_ends, segment_snapshots(plan))):
-        lines += segment_lines(plan, k, start, end, snaps)
-        start = end
+    for segment in runs(plan):
+        lines += segment_lines(plan, segment)
     return "\n".join(lines)
 
 
@@ -477,9 +561,7 @@ def build(plan: Plan, style: Style = TAILORED, lay: Layout | None = None) -> dic
     files = {INPUT: input_text(plan, lay, style), DATA: data_text(plan, lay)}
     if plan.scene.pair == "table":
         files[TABLE] = table_text(plan, lay, style)
-    for k, (end, snaps) in enumerate(zip(plan.schedule.segment_ends, segment_snapshots(plan))):
-        if snaps:
-            files[SCHEDULE.format(k=k)] = schedule_text(snaps, end)
+    files.update(schedule_files(plan))
     return files
 
 

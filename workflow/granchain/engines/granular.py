@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import deck
-from .deck import DATA, INPUT, SCHEDULE, fmt, schedule_text, segment_snapshots
+from .deck import DATA, INPUT, fmt
 
 SKIN = 0.1            # neighbour skin: this fraction of the smallest diameter
 
@@ -79,6 +79,7 @@ def input_text(plan, lay) -> str:
     probes = " ".join(str(int(g)) for g in st.index(plan.schedule.probe_grains) + 1)
     sensors = " ".join(str(int(a)) for a in deck.sensor_atoms(plan))
     n = plan.grains
+    blocks = deck.deck_blocks(plan)
     pressed = []
     if st.precompression > 0.0:
         pressed = [f"group           pressed id {int(st.index(1)) + 1}",
@@ -105,8 +106,9 @@ def input_text(plan, lay) -> str:
         "group           top id 1",
         f"group           probes id {probes}",
         f"group           sensors id {sensors}",
-        "fix             move chain nve",
-        f"fix             gravity chain gravity {fmt(st.gravity * u.acceleration)} vector 0.0 0.0 1.0",
+        *deck.window_setup(blocks),
+        f"fix             gravity {'moving' if blocks else 'chain'} gravity "
+        f"{fmt(st.gravity * u.acceleration)} vector 0.0 0.0 1.0",
         f"fix             floor chain wall/gran granular hertz/material {fmt(e_wall)} 0.0 0.0 "
         f"tangential linear_nohistory 0.0 0.0 zplane NULL {fmt(wall)}",
         *pressed,
@@ -120,16 +122,12 @@ def input_text(plan, lay) -> str:
         "thermo          0",
         "",
     ]
-    start = 0
-    for k, (end, snaps) in enumerate(zip(plan.schedule.segment_ends, segment_snapshots(plan))):
-        lines += deck.segment_lines(plan, k, start, end, snaps)
-        start = end
+    for segment in deck.runs(plan):
+        lines += deck.segment_lines(plan, segment)
     return "\n".join(lines)
 
 
 def build_files(plan, lay) -> dict[str, str]:
     files = {INPUT: input_text(plan, lay), DATA: data_text(plan, lay)}
-    for k, (end, snaps) in enumerate(zip(plan.schedule.segment_ends, segment_snapshots(plan))):
-        if snaps:
-            files[SCHEDULE.format(k=k)] = schedule_text(snaps, end)
+    files.update(deck.schedule_files(plan))
     return files

@@ -194,9 +194,13 @@ def _energy_header(words) -> bool:
 def read_log(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Steps, total energies and their magnitudes (``|ke| + |pe| + |fields'|``)
     from the thermo blocks of a LAMMPS log written by a granchain deck (columns
-    ``ENERGY_COLUMNS`` and any further ``f_`` fields); a step printed twice (the
-    end of one run, the start of the next) is kept once."""
-    steps, rows = [], []
+    ``ENERGY_COLUMNS`` and any further ``f_`` fields). A step printed twice (the
+    end of one run, the start of the next) is kept once: both rows hold the same
+    state, so what differs between them is what the new run tallies (a window
+    that grew brings pairs of resting grains back into the pair energy), and
+    the totals after it are taken relative to that start."""
+    steps, totals, sizes = [], [], []
+    offset = 0.0
     width = None
     with open(path, errors="replace") as fh:
         for line in fh:
@@ -213,9 +217,12 @@ def read_log(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
                 if len(values) != width:
                     width = None
                     continue
-                if not steps or int(step) != steps[-1]:
-                    steps.append(int(step))
-                    rows.append(values)
-    cols = len(rows[0]) if rows else len(ENERGY_COLUMNS) - 1
-    values = np.array(rows).reshape(len(rows), cols)
-    return np.array(steps, dtype=np.int64), values.sum(axis=1), np.abs(values).sum(axis=1)
+                total = sum(values)
+                if steps and int(step) == steps[-1]:
+                    offset += totals[-1] - (total + offset)
+                    continue
+                steps.append(int(step))
+                totals.append(total + offset)
+                sizes.append(sum(abs(x) for x in values))
+    return (np.array(steps, dtype=np.int64), np.array(totals, dtype=float),
+            np.array(sizes, dtype=float))

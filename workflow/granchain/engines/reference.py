@@ -20,11 +20,11 @@ the fourth-order symplectic triple jump (three Verlet substeps, weights
 ``w1, w0, w1``); ``gear3``, the paper's third-order Gear predictor-corrector
 (four Nordsieck values x, v dt, a dt^2/2, b dt^3/6; corrector 1/6, 5/6, 1, 1/3).
 
-Two savings (both exact to rounding): ``window=True`` integrates only the
-grains the signal can have reached, a fast bound on the front plus
-``WINDOW_MARGIN`` grains (the rest sit at equilibrium, where the force is zero
-to the last bit); ``run_batch`` integrates many scenes of one chain as rows of
-one array, so each NumPy call does a sweep's work.
+Savings: ``window`` (``model.window``) integrates only the grains the
+signal can have reached (the rest sit at the deck's equilibrium); ``run_batch``
+integrates many scenes of one chain as rows of one array; and the steps between
+two observations run in one call of a compiled kernel (``kernels``, the same
+arithmetic as the NumPy code here, which stays the readable specification).
 """
 
 from __future__ import annotations
@@ -34,11 +34,11 @@ import time as _time
 
 import numpy as np
 
-from . import deck
+from . import deck, kernels
 from .deck import Layout, layout
 from .guard import EVERY as GUARD_EVERY, Guard
 from .trajectory import Trajectory, contact_forces
-from ..model import contact, travel
+from ..model import contact, window as windows
 from ..model.energy import overlap_changes
 from ..model.plan import Plan
 
@@ -99,6 +99,7 @@ def contact_excess(delta0: np.ndarray, eta, p: float):
         out *= _first(eta, n)
         out -= f0[:n]
         return out
+    excess.equilibrium = f0          # F(delta0), per contact
     return excess
 
 
@@ -210,10 +211,6 @@ class Gear3:
 
 
 SCHEMES = {"verlet": 1, "yoshida4": 3, "gear3": 1}   # force evaluations per step
-WINDOW_MARGIN = 64           # grains integrated ahead of the fast bound on the front
-WINDOW_EVERY = 64            # steps between window updates
-
-
 def initial_jerk(plan: Plan, psi, v) -> np.ndarray:
     """da/dt at t = 0: each contact's stiffness times its rate of compression."""
     st = plan.statics
@@ -225,17 +222,6 @@ def initial_jerk(plan: Plan, psi, v) -> np.ndarray:
     return jerk / st.mass
 
 
-def window_sizes(plan: Plan, steps: int) -> np.ndarray:
-    """Grains integrated in each block of WINDOW_EVERY steps: the front's fast
-    bound (1.2 times the larger of sound and solitary speed) at the block's
-    end, plus WINDOW_MARGIN, rounded up to a multiple of 64."""
-    t = (np.arange(steps // WINDOW_EVERY + 1) + 1) * WINDOW_EVERY * plan.dt
-    times = plan.travel.arrival_times(travel.FAST)
-    front = np.searchsorted(times, t)
-    n = front + WINDOW_MARGIN
-    return np.minimum(plan.grains, -(-n // 64) * 64)
-
-
 def initial_state(plans) -> tuple[np.ndarray, np.ndarray]:
     """psi and v at t = 0, one row per plan: the deck's equilibrium, grain 1 at
     its impulse."""
@@ -245,38 +231,103 @@ def initial_state(plans) -> tuple[np.ndarray, np.ndarray]:
     return psi, v
 
 
-def start(plans, scheme: str, dt: float):
+KERNELS = ("compiled", "numpy")   # who steps: the numba kernels, or the NumPy specification
+
+
+def default_kernel() -> str:
+    return "compiled" if kernels.available else "numpy"
+
+
+class State:
+    """A run in progress: psi, v, a (rows of one array, (B, N)) and the scheme
+    that advances them, by the NumPy code above or by its compiled twin."""
+
+    def __init__(self, plans, scheme: str, dt: float, kernel: str | None = None):
+        if scheme not in SCHEMES:
+            raise ValueError(f"scheme must be one of {', '.join(SCHEMES)}")
+        kernel = default_kernel() if kernel is None else kernel
+        if kernel not in KERNELS or (kernel == "compiled" and not kernels.available):
+            raise ValueError(f"kernel must be one of {', '.join(KERNELS)} (compiled needs numba)")
+        first = plans[0]
+        self.scheme, self.dt, self.kernel = scheme, dt, kernel
+        self.accel = acceleration_function(first)
+        self.psi, self.v = initial_state(plans)
+        self.a = self.accel(self.psi, np.empty_like(self.psi))
+        self.gear = (Gear3(self.v, self.a, initial_jerk(first, self.psi, self.v), dt)
+                     if scheme == "gear3" else None)
+        if kernel == "compiled":
+            kernels.warm_up()
+            st, grains = first.statics, self.psi.shape[-1]
+
+            def per(values, size):   # a fresh writable array: one compiled signature
+                return np.array(np.broadcast_to(np.asarray(values, float), (size,)))
+            delta0 = np.array(st.overlaps, float)
+            eta = per(st.eta, len(delta0))
+            f0 = contact_excess(delta0, st.eta, first.scene.p).equilibrium
+            self.model = (delta0, eta, f0, per(1.0 / st.mass, grains), float(first.scene.p),
+                          kernels.law_code(first.scene.p))
+            self.scratch = np.empty_like(self.psi)
+            self.corrector = np.array(Gear3.CORRECTOR)
+            self.dts = np.array([w * dt for w in (_W1, _W0, _W1)] if scheme == "yoshida4" else [dt])
+
+    @property
+    def grains(self) -> int:
+        return self.psi.shape[-1]
+
+    def advance(self, steps: int, n: int | None = None) -> None:
+        """``steps`` steps on grains ``:n`` (all without ``n``), in place."""
+        if steps <= 0:
+            return
+        if self.kernel == "compiled":
+            n = self.grains if n is None else min(n, self.grains)
+            if self.gear is None:
+                kernels.verlet(self.psi, self.v, self.a, self.scratch, *self.model, self.dts,
+                               steps, n, True)
+            else:
+                g = self.gear
+                kernels.gear3(self.psi, self.v, self.a, self.scratch, g.r1, g.r2, g.r3,
+                              self.corrector, *self.model, self.dt, steps, n, True)
+            return
+        stepper = (self.gear.step if self.gear is not None
+                   else step_verlet if self.scheme == "verlet" else step_yoshida4)
+        n = None if n is None or n >= self.grains else n
+        for _ in range(steps):
+            stepper(self.psi, self.v, self.a, self.accel, self.dt, n)
+
+
+def start(plans, scheme: str, dt: float, kernel: str | None = None) -> State:
     """Everything a run of ``plans`` (one chain) with ``scheme`` at ``dt`` starts
-    from: the force function, psi, v, a (rows of one array) and the stepper."""
-    if scheme not in SCHEMES:
-        raise ValueError(f"scheme must be one of {', '.join(SCHEMES)}")
-    accel = acceleration_function(plans[0])
-    psi, v = initial_state(plans)
-    a = accel(psi, np.empty_like(psi))
-    if scheme == "gear3":
-        stepper = Gear3(v, a, initial_jerk(plans[0], psi, v), dt).step
-    else:
-        stepper = step_verlet if scheme == "verlet" else step_yoshida4
-    return accel, psi, v, a, stepper
+    from: psi, v, a at t = 0 and the stepper (``kernel``: ``KERNELS``)."""
+    return State(plans, scheme, dt, kernel)
 
 
-def integrate(state, dt: float, steps: int, observe, sizes=None) -> int:
-    """Advance ``state`` (what ``start`` returns) by ``steps`` steps of ``dt``,
-    calling ``observe(step, psi, v)`` after each; ``sizes`` (window_sizes) limits
-    each block of WINDOW_EVERY steps to the grains the signal can have reached.
-    Returns the atom-steps integrated. The one stepping loop of the engine."""
-    accel, psi, v, a, stepper = state
-    grains = psi.shape[-1]
-    atom_steps = 0
-    n = None
+def integrate(state: State, steps: int, observe, stops=None, blocks=None) -> int:
+    """Advance ``state`` by ``steps`` steps, calling ``observe(step, psi, v)``
+    after each step in ``stops`` (step numbers; every step without them);
+    ``blocks`` (``model.window.blocks``: last step and grains of each block)
+    limits each block to the grains the signal can have reached. Between two
+    calls the steps run in one go. Returns the atom-steps integrated. The one
+    stepping loop of the engine."""
+    grains = state.grains
+    if blocks is None:
+        blocks = [(steps, grains)]
+    ends = np.array([e for e, _ in blocks], dtype=np.int64)
+    size = np.array([min(grains, n) for _, n in blocks], dtype=np.int64)
+    if ends[-1] < steps:
+        raise ValueError(f"the window's blocks end at step {ends[-1]}, before step {steps}")
+    every = None if stops is None else set(int(x) for x in stops)
+    marks = np.arange(1, steps + 1) if stops is None else np.array(sorted(
+        {x for x in every if 0 < x <= steps} | {steps}), dtype=np.int64)
+    marks = np.union1d(marks, ends[ends < steps])
+    atom_steps, step = 0, 0
     with np.errstate(over="ignore", invalid="ignore"):   # a blow-up is the guard's to report
-        for step in range(1, steps + 1):
-            if sizes is not None:
-                n = int(sizes[(step - 1) // WINDOW_EVERY])
-                n = None if n >= grains else n
-            stepper(psi, v, a, accel, dt, n)
-            atom_steps += grains if n is None else n
-            observe(step, psi, v)
+        for mark in marks.tolist():
+            n = int(size[np.searchsorted(ends, mark)])
+            state.advance(mark - step, n)
+            atom_steps += (mark - step) * n
+            step = mark
+            if every is None or step in every:
+                observe(step, state.psi, state.v)
     return atom_steps
 
 
@@ -294,12 +345,12 @@ def _check_batch(plans):
 
 
 def run(plan: Plan, steps: int | None = None, scheme: str = "verlet",
-        window: bool = False, guard: bool = True) -> ReferenceResult:
+        window: bool | list = False, guard: bool = True, kernel: str | None = None) -> ReferenceResult:
     """Integrate the plan; sample probes every ``budget.sample_every`` steps
     (step 0 included) and the whole chain at ``schedule.snapshot_steps``. With
     ``guard`` the run stops with StabilityError as soon as it blows up (see
     ``guard``; checked every ``guard.EVERY`` steps and at the end)."""
-    return run_batch([plan], None if steps is None else [steps], scheme, window, guard)[0]
+    return run_batch([plan], None if steps is None else [steps], scheme, window, guard, kernel)[0]
 
 
 class _Recorder:
@@ -345,8 +396,8 @@ class _Recorder:
                           force=contact_forces(self.plan, start, self.sensors, self.moved))
 
 
-def run_batch(plans, steps=None, scheme: str = "verlet",
-              window: bool = False, guard: bool = True) -> list[ReferenceResult]:
+def run_batch(plans, steps=None, scheme: str = "verlet", window: bool | list = False,
+              guard: bool = True, kernel: str | None = None) -> list[ReferenceResult]:
     """Integrate plans that share the chain and the step (they may differ in
     impulse, probes, sampling and length of run) as rows of one array; each
     result is the one ``run`` gives. ``steps``: one count per plan."""
@@ -356,12 +407,20 @@ def run_batch(plans, steps=None, scheme: str = "verlet",
     counts = [pl.steps for pl in plans] if steps is None else [int(x) for x in steps]
     total = max(counts)
     dt = first.dt
-    state = start(plans, scheme, dt)
-    psi, v = state[1], state[2]
-    fastest = max(plans, key=lambda pl: pl.statics.velocity)
-    sizes = window_sizes(fastest, total) if window and first.statics.gravity > 0 else None
+    state = start(plans, scheme, dt, kernel)
+    psi, v = state.psi, state.v
+    if window is True:       # the fastest scene's bound serves the whole batch
+        fastest = max(plans, key=lambda pl: pl.statics.velocity)
+        window = windows.blocks(fastest, windows.REFERENCE_EVERY, total)
     recorders = [_Recorder(pl, c, psi[j], v[j]) for j, (pl, c) in enumerate(zip(plans, counts))]
     guards = [Guard(pl, psi[j], v[j]) for j, pl in enumerate(plans)] if guard else []
+    stops = set()
+    for rec in recorders:
+        stops.update(range(rec.every, rec.steps + 1, rec.every))
+        stops.update(rec.snap_steps)
+        stops.add(rec.steps)
+        if guards:
+            stops.update(range(GUARD_EVERY, rec.steps + 1, GUARD_EVERY))
 
     def observe(step, psi, v):
         for j, rec in enumerate(recorders):
@@ -370,7 +429,7 @@ def run_batch(plans, steps=None, scheme: str = "verlet",
                 if guards and (step % GUARD_EVERY == 0 or step == rec.steps):
                     guards[j].enforce(step, psi[j], v[j])
 
-    atom_steps = integrate(state, dt, total, observe, sizes)
+    atom_steps = integrate(state, total, observe, stops, window or None)
     wall = (_time.perf_counter() - t0) / len(plans)
     evaluations = SCHEMES[scheme]
     return [ReferenceResult(rec.trajectory(), rec.steps, evaluations * rec.steps + 1, wall,

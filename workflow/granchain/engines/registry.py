@@ -26,7 +26,7 @@ from pathlib import Path
 from . import deck, dumps, guard, lammps, reference
 from .trajectory import Trajectory
 from ..errors import EngineError, InputError
-from ..model import energy
+from ..model import energy, window as windows
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,8 +61,9 @@ class Lammps:
             wall = lammps.run_lmp(folder, deck.INPUT, ranks=self.ranks)
         else:
             wall, version = lammps.run_deck(folder, deck.INPUT, deck.LOG)
+        blocks = deck.deck_blocks(plan) or [(plan.steps, plan.grains)]
         return EngineRun(self.name, dumps.read_run(folder, plan), wall,
-                         plan.grains * plan.steps, version=version)
+                         windows.atom_steps(blocks), version=version)
 
     def trials(self, plan, folder) -> "LammpsTrials":
         return LammpsTrials(plan, folder)
@@ -79,7 +80,7 @@ class LammpsTrials:
         self.plan, self.folder = plan, Path(folder)
         lay = deck.layout(plan)
         deck.write(plan, self.folder, lay=lay)
-        (self.folder / self.SETUP).write_text(deck.setup_text(plan, lay))
+        (self.folder / self.SETUP).write_text(deck.setup_text(plan, lay, windowed=False))
         self.session = self.start = None
 
     def __enter__(self):
@@ -140,8 +141,12 @@ class Reference:
     def __init__(self, scheme: str):
         self.name = self.scheme = scheme
 
-    def run(self, plan, folder=None, style: deck.Style = deck.TAILORED, window: bool = False,
+    def run(self, plan, folder=None, style: deck.Style = deck.TAILORED, window=None,
             guarded: bool = True) -> EngineRun:
+        """``window``: None takes the scene's, the blocks LAMMPS's deck runs
+        (``deck.deck_blocks``); False or True as ``reference.run`` takes them."""
+        if window is None:
+            window = deck.deck_blocks(plan) or False
         res = reference.run(plan, scheme=self.scheme, window=window, guard=guarded)
         return EngineRun(self.name, res.trajectory, res.wall_s, res.atom_steps, res.energy_error)
 
@@ -167,7 +172,7 @@ class ReferenceTrials:
     def run(self, dt: float, steps: int, record_every: int):
         """The guard's checks every ``record_every`` steps and at the end."""
         state = reference.start([self.plan], self.scheme, dt)
-        watch = guard.Guard(self.plan, state[1][0], state[2][0], engine=self.scheme, dt=dt)
+        watch = guard.Guard(self.plan, state.psi[0], state.v[0], engine=self.scheme, dt=dt)
         record = []
 
         def observe(step, psi, v):
@@ -178,7 +183,7 @@ class ReferenceTrials:
                     raise _Unstable(cause, step)
 
         try:
-            reference.integrate(state, dt, steps, observe)
+            reference.integrate(state, steps, observe, range(record_every, steps + 1, record_every))
         except _Unstable as stop:
             return stop.cause, stop.step, watch.worst, record
         return None, steps, watch.worst, record

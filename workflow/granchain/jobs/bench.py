@@ -29,6 +29,7 @@ import numpy as np
 from .. import plots, store
 from ..analysis import fits, observables
 from ..engines import deck, reference, registry
+from ..model import window as windows
 from ..model.plan import Plan, plan as make_plan
 from ..model.scene import Scene
 
@@ -250,24 +251,49 @@ def savings(scene: Scene, conv: Converged, work: Path, repeats: int, progress,
     return out
 
 
-def throughput(scene: Scene, work: Path, repeats: int) -> dict:
-    """Atom-steps per second: LAMMPS and the reference on one scene and step."""
-    plan = make_plan(scene)
-    verlet = registry.get("verlet")
-    lam = min(_lammps_once(plan, deck.TAILORED, work / "run")[0] for _ in range(repeats))
-    runs = {"plain": [verlet.run(plan) for _ in range(repeats)],
-            "window": [verlet.run(plan, window=True) for _ in range(repeats)]}
-    atom_steps = plan.grains * plan.steps
-    out = {"grains": plan.grains, "steps": plan.steps, "timestep": plan.dt,
-           "lammps_wall_s": lam, "lammps_atom_steps_per_s": atom_steps / lam}
-    for name, rs in runs.items():
-        wall = min(r.wall_s for r in rs)
-        out[f"reference_{name}_wall_s"] = wall
-        out[f"reference_{name}_atom_steps_per_s"] = atom_steps / wall
-        out[f"reference_{name}_integrated_atom_steps"] = rs[0].atom_steps
-    plain, win = runs["plain"][0].trajectory, runs["window"][0].trajectory
-    out["window_max_abs_velocity_diff"] = float(np.abs(plain.velocity - win.velocity).max())
-    out["window_speedup"] = out["reference_plain_wall_s"] / out["reference_window_wall_s"]
+def kernel_limit(plan: Plan) -> dict:
+    """The compiled Verlet kernel alone over the plan's whole run, in one call:
+    no sampling, no window, no Python between steps. The ceiling of this
+    arithmetic on this machine, beside which the engines' throughputs stand."""
+    from ..engines import kernels
+    state = reference.start([plan], "verlet", plan.dt, "compiled")
+    t0 = time.perf_counter()
+    state.advance(plan.steps)
+    wall = time.perf_counter() - t0
+    return {"wall_s": wall, "atom_steps_per_s": plan.grains * plan.steps / wall,
+            "first_call_s": kernels.first_call_s}
+
+
+def throughput(scene: Scene, work: Path, repeats: int, progress=lambda m: None) -> dict:
+    """Atom-steps per second of every engine on one scene and step, with and
+    without the window, the runs of each pair taken in turn (the best of
+    ``repeats``); throughput counts the whole chain's atom-steps, so a window
+    shows as speed. Beside them the bare compiled kernel (``kernel_limit``)."""
+    windowed, full = make_plan(scene.replace(window=True)), make_plan(scene.replace(window=False))
+    atom_steps = full.grains * full.steps
+    engines = {"lammps": lambda pl: _lammps_once(pl, deck.TAILORED, work / "run")[0],
+               **{f"reference_{scheme}": (lambda scheme: lambda pl: registry.get(scheme).run(
+                   pl, guarded=False).wall_s)(scheme) for scheme in reference.SCHEMES},
+               "reference_numpy": lambda pl: reference.run(pl, window=deck.deck_blocks(pl) or False,
+                                                           guard=False, kernel="numpy").wall_s}
+    out = {"grains": full.grains, "steps": full.steps, "timestep": full.dt,
+           "window_atom_steps": windows.atom_steps(windows.blocks(windowed))}
+    for name, once in engines.items():
+        walls = {"plain": [], "window": []}
+        for _ in range(1 if name == "reference_numpy" else repeats):
+            walls["plain"].append(once(full))
+            walls["window"].append(once(windowed))
+        for kind, w in walls.items():
+            out[f"{name}_{kind}_wall_s"] = min(w)
+            out[f"{name}_{kind}_atom_steps_per_s"] = atom_steps / min(w)
+        out[f"{name}_window_speedup"] = min(walls["plain"]) / min(walls["window"])
+        progress(f"  {name:<20} {atom_steps / min(walls['plain']):.3g} atom-steps/s, window "
+                 f"{out[f'{name}_window_speedup']:.2f}x")
+    ref_full = reference.run(full, guard=False)
+    ref_win = reference.run(windowed, window=deck.deck_blocks(windowed) or False, guard=False)
+    out["window_max_abs_velocity_diff"] = float(np.abs(ref_full.trajectory.velocity
+                                                       - ref_win.trajectory.velocity).max())
+    out["kernel_limit"] = kernel_limit(full)
     return out
 
 
@@ -362,10 +388,9 @@ def run(out: Path, smoke: bool = False, repeats: int | None = None, scenes=None,
         progress("savings: tailored against naive, then each saving alone")
         sav = savings(base, conv, work, repeats, progress,
                       naive_grains=2 * make_plan(base).grains if smoke else NAIVE_GRAINS)
-        thr = throughput(base, work, repeats)
-        progress(f"throughput: LAMMPS {thr['lammps_atom_steps_per_s']:.3g}, reference "
-                 f"{thr['reference_plain_atom_steps_per_s']:.3g} atom-steps/s "
-                 f"(window {thr['reference_window_atom_steps_per_s']:.3g})")
+        progress("throughput: every engine with and without the window")
+        thr = throughput(base, work, repeats, progress)
+        progress(f"  compiled kernel alone {thr['kernel_limit']['atom_steps_per_s']:.3g} atom-steps/s")
         bat = batched(Scene(grains=150 if smoke else 1000), 4 if smoke else 8)
         progress(f"batch of {bat['scenes']}: {bat['speedup']:.2f}x faster than one by one")
         mpi_rows = mpi(work, grains=(300,) if smoke else MPI_GRAINS,
@@ -381,8 +406,10 @@ def run(out: Path, smoke: bool = False, repeats: int | None = None, scenes=None,
         "savings": sav,
         "tailored_vs_naive_speedup": sav["naive"]["wall_s"] / sav["tailored"]["wall_s"],
         "throughput": thr,
-        "reference_vs_lammps_throughput": thr["reference_plain_atom_steps_per_s"]
-                                          / thr["lammps_atom_steps_per_s"],
+        "reference_vs_lammps_throughput": thr["reference_verlet_plain_atom_steps_per_s"]
+                                          / thr["lammps_plain_atom_steps_per_s"],
+        "lammps_window_speedup": thr["lammps_window_speedup"],
+        "reference_window_speedup": thr["reference_verlet_window_speedup"],
         "batch": bat,
         "mpi": mpi_rows,
         "wall_s": time.perf_counter() - t_start,

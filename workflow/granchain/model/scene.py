@@ -82,7 +82,9 @@ class Scene:
     allowed ``max|dv| / max|v|`` at a probe (``None``: the budget's engine
     share). samples_per_period: probe samples per period of the top contact
     (``None``: from the budget). compact_deck: write the deck with a contact
-    distance shorter than ``diameter`` (see ``engines.deck.layout``).
+    distance shorter than ``diameter`` (see ``engines.deck.layout``). window:
+    integrate only the grains the signal can have reached, in both engines
+    (see ``model.window``); false integrates the whole chain at every step.
 
     units: ``program`` (the paper's program units, as every number above) or
     ``si`` (every dimensional input in SI: m, kg, s, N, N/m**p). chain: real
@@ -117,6 +119,7 @@ class Scene:
     units: str = "program"
     chain: Chain | None = None
     precompression: float = 0.0
+    window: bool = True
 
     def __post_init__(self):
         _finite("tolerance", self.tolerance, positive=True)
@@ -164,8 +167,9 @@ class Scene:
                 raise InputError("table_points", self.table_points, "expected 100 to 5000000")
         if self.depth is not None:
             _finite("depth", self.depth, positive=True, integer=True)
-        if not isinstance(self.compact_deck, bool):
-            raise InputError("compact_deck", self.compact_deck, "expected true or false")
+        for name in ("compact_deck", "window"):
+            if not isinstance(getattr(self, name), bool):
+                raise InputError(name, getattr(self, name), "expected true or false")
         _choice("units", self.units, UNIT_SYSTEMS)
         if self.chain is not None and not isinstance(self.chain, Chain):
             raise InputError("chain", self.chain, "expected a model.chain.Chain")

@@ -1,0 +1,116 @@
+"""The compiled kernels against the NumPy specification, and the window.
+
+The kernels do the NumPy code's floating-point operations in the same order,
+so where the law has an exact fast path (p = 3/2, 2, 1: sqrt, products) the two
+agree to the last bit. For a general p NumPy's vectorised ``power`` and libm's
+``pow`` may round a force differently by one ulp; those differences, 1e-16 of a
+force each, add up over a run like a random walk, to ~1e-12 of the signal here
+(measured 5e-12): the bound 1e-10 allows twenty times that.
+"""
+
+import numpy as np
+import pytest
+
+from granchain import Scene, plan
+from granchain.engines import deck, kernels, reference
+from granchain.model import window
+
+pytestmark = [pytest.mark.unit,
+              pytest.mark.skipif(not kernels.available, reason="numba is not installed")]
+
+SCENES = {"3/2": Scene(grains=200, v_impulse=0.01), "2": Scene(grains=150, p=2.0, v_impulse=1.0),
+          "1": Scene(grains=150, p=1.0), "1.2": Scene(grains=150, p=1.2, v_impulse=0.01)}
+
+
+def _same(a, b):
+    return (np.array_equal(a.trajectory.velocity, b.trajectory.velocity)
+            and np.array_equal(a.trajectory.displacement, b.trajectory.displacement)
+            and np.array_equal(a.trajectory.snapshot_velocity, b.trajectory.snapshot_velocity)
+            and np.array_equal(a.final_psi, b.final_psi)
+            and np.array_equal(a.final_velocity, b.final_velocity))
+
+
+@pytest.mark.parametrize("scheme", sorted(reference.SCHEMES))
+@pytest.mark.parametrize("law", ["3/2", "2", "1"])
+def test_compiled_is_the_numpy_code_bit_for_bit(scheme, law):
+    pl = plan(SCENES[law])
+    for win in (False, True):
+        spec = reference.run(pl, scheme=scheme, window=win, kernel="numpy")
+        fast = reference.run(pl, scheme=scheme, window=win, kernel="compiled")
+        assert _same(spec, fast), (scheme, law, win)
+        assert spec.atom_steps == fast.atom_steps
+
+
+@pytest.mark.parametrize("scheme", sorted(reference.SCHEMES))
+def test_compiled_general_power_agrees_to_rounding(scheme):
+    pl = plan(SCENES["1.2"])
+    spec = reference.run(pl, scheme=scheme, kernel="numpy")
+    fast = reference.run(pl, scheme=scheme, kernel="compiled")
+    scale = np.abs(spec.trajectory.velocity).max()
+    assert np.abs(spec.trajectory.velocity - fast.trajectory.velocity).max() <= 1e-10 * scale
+    assert np.abs(spec.final_psi - fast.final_psi).max() <= 1e-10 * np.abs(spec.final_psi).max()
+
+
+def test_compiled_batch_rows_are_the_single_runs():
+    base = Scene(grains=150)
+    dt = plan(base).dt
+    plans = [plan(base.replace(v_impulse=v, timestep=dt)) for v in (1e-3, 1e-2)]
+    for one, row in zip((reference.run(x, kernel="compiled") for x in plans),
+                        reference.run_batch(plans, kernel="compiled")):
+        assert _same(one, row)
+
+
+def _from_rest(pl, kernel):
+    """A run from the exact equilibrium (psi = 0), grain 1 at its impulse."""
+    state = reference.start([pl], "verlet", pl.dt, kernel)
+    state.psi[:] = 0.0
+    state.accel(state.psi, state.a)
+    return state
+
+
+@pytest.mark.parametrize("kernel", reference.KERNELS)
+def test_window_is_bit_identical_from_the_exact_equilibrium(kernel):
+    """Ahead of the front nothing moves to the last bit, so freezing it changes
+    nothing: the windowed run equals the full one exactly, with the reference's
+    fine blocks and with the deck's (LAMMPS's) coarse ones."""
+    pl = plan(Scene(grains=600))
+    steps = pl.steps
+    full = _from_rest(pl, kernel)
+    reference.integrate(full, steps, lambda *a: None, [steps])
+    for blocks in (window.blocks(pl, window.REFERENCE_EVERY), deck.deck_blocks(pl)):
+        win = _from_rest(pl, kernel)
+        done = reference.integrate(win, steps, lambda *a: None, [steps], blocks)
+        assert np.array_equal(full.psi, win.psi) and np.array_equal(full.v, win.v)
+        assert done == window.atom_steps(blocks) < 0.75 * pl.grains * steps
+
+
+def test_window_from_the_decks_start_differs_by_its_rounding_only():
+    """The deck's start is the equilibrium rounded to the data file's doubles:
+    the full run rings with that rounding everywhere from the first step (an
+    imbalance of up to 1e5 ulps of a contact force), which the window leaves
+    out ahead of the front. The difference stays at that ring's size, far below
+    LAMMPS's noise floor (1e-10)."""
+    pl = plan(Scene(grains=600))
+    full = reference.run(pl)
+    win = reference.run(pl, window=deck.deck_blocks(pl))
+    assert 0.0 < np.abs(full.trajectory.velocity - win.trajectory.velocity).max() < 1e-11
+
+
+def test_blocks_cover_the_run_and_never_shrink():
+    pl = plan(Scene())
+    for blocks in (window.blocks(pl), window.blocks(pl, window.REFERENCE_EVERY)):
+        ends = [e for e, _ in blocks]
+        sizes = [n for _, n in blocks]
+        assert ends == sorted(set(ends)) and ends[-1] == pl.steps
+        assert sizes == sorted(sizes) and sizes[-1] <= pl.grains
+        assert all(n % window.ROUND == 0 or n == pl.grains for n in sizes)
+    deck_ends = {e for e, _ in window.blocks(pl)}
+    assert set(pl.schedule.segment_ends) <= deck_ends       # a dump segment never straddles a block
+    assert window.blocks(plan(Scene(window=False))) == [(pl.steps, pl.grains)]
+    assert window.blocks(plan(Scene(gravity=0.0, precompression=10.0, grains=300))) \
+        == [(plan(Scene(gravity=0.0, precompression=10.0, grains=300)).steps, 300)]
+
+
+def test_first_call_is_timed():
+    kernels.warm_up()
+    assert kernels.first_call_s is not None and kernels.first_call_s >= 0.0

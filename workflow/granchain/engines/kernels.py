@@ -1,0 +1,146 @@
+"""Compiled kernels of the in-house integrator (numba), step for step the
+NumPy code of ``reference``.
+
+``reference`` is the readable specification: ``contact_excess``,
+``chain_acceleration``, ``step_verlet``, ``step_yoshida4`` and ``Gear3``. The
+kernels here do the same floating-point operations in the same order, one
+grain at a time, so they agree with it to the last bit (tests/unit/
+test_kernels.py holds them to that for every scheme and law). What they save
+is NumPy's per-call overhead and its temporary arrays: a block of steps
+between two observations runs in one call.
+
+numba compiles the plain loops below to machine code with LLVM, in place, from
+the same source and for the same arrays; it is a pip wheel with no toolchain to
+install, and its on-disk cache (``cache=True``, in ``__pycache__`` beside this
+file) makes the compilation a one-off cost per installation. ``warm_up``
+compiles every kernel on a two-grain chain; ``first_call_s`` reports how long
+that took in this process (a cache hit takes well under a second).
+
+Laws (``LAW_*``): the exact fast paths ``delta * sqrt(delta)`` (p = 3/2),
+``delta * delta`` (p = 2) and ``delta`` (p = 1); ``delta ** p`` otherwise.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:           # the NumPy path serves; ``available`` says which
+    numba = None
+
+LAW_POWER, LAW_THREE_HALVES, LAW_SQUARE, LAW_LINEAR = 0, 1, 2, 3
+
+available = numba is not None
+
+
+def law_code(p: float) -> int:
+    """The kernel's code for the contact law ``delta ** p``."""
+    return {1.5: LAW_THREE_HALVES, 2.0: LAW_SQUARE, 1.0: LAW_LINEAR}.get(float(p), LAW_POWER)
+
+
+def _jit(fn):
+    return numba.njit(cache=True, nogil=True, error_model="numpy")(fn) if available else fn
+
+
+@_jit
+def _law(d, p, law):
+    if law == 1:
+        return np.sqrt(d) * d
+    if law == 2:
+        return d * d
+    if law == 3:
+        return d
+    return d ** p
+
+
+@_jit
+def _accelerate(psi, a, e, delta0, eta, f0, inv_m, p, law, n, floor):
+    """``chain_acceleration`` on one chain (1-D rows): grains ``:n`` computed,
+    grain n + 1 held; ``e`` is scratch for the contact forces."""
+    full = psi.shape[0]
+    if n < full:
+        contacts = n
+    elif floor:
+        contacts = full
+    else:
+        contacts = full - 1
+    for j in range(contacts):
+        below = psi[j + 1] if j + 1 < full else 0.0
+        d = delta0[j] + (psi[j] - below)
+        if d < 0.0:
+            d = 0.0
+        e[j] = _law(d, p, law) * eta[j] - f0[j]
+    a[0] = -e[0] * inv_m[0] if contacts > 0 else 0.0
+    last = n if (n < full or floor) else full - 1
+    for i in range(1, last):
+        a[i] = (e[i - 1] - e[i]) * inv_m[i]
+    if n == full and not floor and full > 1:
+        a[full - 1] = e[full - 2] * inv_m[full - 1]
+
+
+@_jit
+def _verlet_substep(psi, v, a, e, delta0, eta, f0, inv_m, p, law, dt, n, floor):
+    half = 0.5 * dt
+    for i in range(n):
+        v[i] += half * a[i]
+        psi[i] += dt * v[i]
+    _accelerate(psi, a, e, delta0, eta, f0, inv_m, p, law, n, floor)
+    for i in range(n):
+        v[i] += half * a[i]
+
+
+@_jit
+def verlet(psi, v, a, e, delta0, eta, f0, inv_m, p, law, dts, steps, n, floor):
+    """``steps`` steps on grains ``:n`` of every row of ``psi``, ``v``, ``a``
+    (B, N), in place: one velocity-Verlet substep of each ``dts[k]`` per step
+    (``[dt]``: Verlet; ``[w1 dt, w0 dt, w1 dt]``: Yoshida-4)."""
+    for b in range(psi.shape[0]):
+        for _ in range(steps):
+            for dt in dts:
+                _verlet_substep(psi[b], v[b], a[b], e[b], delta0, eta, f0, inv_m, p, law,
+                                dt, n, floor)
+
+
+@_jit
+def gear3(psi, v, a, e, r1, r2, r3, corrector, delta0, eta, f0, inv_m, p, law, dt, steps,
+          n, floor):
+    """``steps`` steps of ``reference.Gear3`` on grains ``:n`` of every row."""
+    c0, c1, c2, c3 = corrector[0], corrector[1], corrector[2], corrector[3]
+    scale = 0.5 * dt * dt
+    for b in range(psi.shape[0]):
+        x, u, f, s1, s2, s3 = psi[b], v[b], a[b], r1[b], r2[b], r3[b]
+        for _ in range(steps):
+            for i in range(n):
+                x[i] += (s1[i] + s2[i]) + s3[i]
+                s1[i] += 2.0 * s2[i] + 3.0 * s3[i]
+                s2[i] += 3.0 * s3[i]
+            _accelerate(x, f, e[b], delta0, eta, f0, inv_m, p, law, n, floor)
+            for i in range(n):
+                corr = f[i] * scale - s2[i]
+                x[i] += c0 * corr
+                s1[i] += c1 * corr
+                s2[i] += c2 * corr
+                s3[i] += c3 * corr
+                u[i] = s1[i] / dt
+
+
+first_call_s: float | None = None
+
+
+def warm_up() -> float:
+    """Compile (or load from the cache) every kernel and law; returns the
+    seconds it took, also kept in ``first_call_s`` (0 once done, and without numba)."""
+    global first_call_s
+    if first_call_s is not None or not available:
+        return 0.0
+    t0 = time.perf_counter()
+    one = np.ones(2)
+    for law, p in ((LAW_POWER, 1.2), (LAW_THREE_HALVES, 1.5), (LAW_SQUARE, 2.0), (LAW_LINEAR, 1.0)):
+        rows = [np.zeros((1, 2)) for _ in range(7)]
+        verlet(*rows[:4], one, one, one, one, p, law, np.array([1e-3]), 1, 2, True)
+        gear3(*rows, np.ones(4), one, one, one, one, p, law, 1e-3, 1, 2, True)
+    first_call_s = time.perf_counter() - t0
+    return first_call_s
