@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..model import budget, contact
-from ..model.plan import Plan, refusing_extremes
+from ..model.plan import TABLE_MARGIN, Plan, refusing_extremes
 
 INPUT = "in.granchain"
 DATA = "chain.data"
@@ -36,11 +36,21 @@ SNAPSHOT_DUMP = "snapshots.{k}.dump"
 LOG = "log.lammps"
 TABLE_KEYWORD = "CONTACT"
 FULL_DUMP = "chain.dump"
-COMPACT_DIAMETER = 1.5       # compact deck: contact distance / max_overlap
-COMPACT_TYPES = 6            # compact deck: atom types cycled down the chain
+# compact deck: contact distance / max_overlap. LAMMPS's rounding noise goes as
+# the coordinates' rms ulp, which goes as the chain's extent, sum(D0' - delta_n):
+# on the default scene 1.5 left LAMMPS 1.65e-9 (median over probes) from the
+# reference, 1.2 1.17e-9, 1.1 0.99e-9, 1.05 0.82e-9; the largest overlap the
+# table covers then sits at r = 0.05 max_overlap, still clear of r = 0
+COMPACT_DIAMETER = 1.05
 COMPACT_SKIN = 0.1           # compact deck: neighbour skin / max_overlap
+# the fewest atom types that keep every pair but neighbours apart: grains K - 1
+# apart are at least (K - 1)(D0' - max_overlap) apart, beyond D0' + skin
+COMPACT_TYPES = math.floor((COMPACT_DIAMETER + COMPACT_SKIN) / (COMPACT_DIAMETER - 1.0)
+                           + 1e-9) + 2
 # LAMMPS splines F(r)/r against r**2 at run time; where r is small (a compact
-# deck) that function is steep, so its knots must be close relative to r**2.
+# deck) that function is steep, so its knots must be close relative to r**2 at
+# the smallest r the run can reach (the rigorous overlap bound, without the
+# table's margin).
 RSQ_RELATIVE_SPACING = 1.0 / 400.0
 MAX_TABLE_POINTS = 2_000_000
 # a striker starts at zero overlap, r = D0' to the last bit, where LAMMPS's table
@@ -72,7 +82,9 @@ class Layout:
     skin/2 triggers a (cheap) rebuild. positions: the equilibrium depth
     coordinate of grains 1..N and the floor (N + 1 values), centred on zero
     (rounding of a coordinate is half an ulp of its magnitude, so centring
-    halves the largest one). table_length: knots of the contact table.
+    halves the largest one; on the default scene an origin at the top doubled
+    LAMMPS's largest difference from the reference, one at three quarters of
+    the chain raised it by half). table_length: knots of the contact table.
     """
 
     diameter: float
@@ -147,14 +159,15 @@ def _table_length(plan: Plan, d0: float) -> int:
     finest at contact. The step meets the budget's ``table_spacing`` where it
     matters (at the deepest overlap for the static chain, measured to leave
     LAMMPS at its rounding floor; at contact where contacts open), and
-    ``RSQ_RELATIVE_SPACING`` relative to the smallest r**2.
+    ``RSQ_RELATIVE_SPACING`` relative to the smallest r**2 the run can reach.
     """
     s = plan.scene
     if s.table_points is not None:
         return int(s.table_points)
     r_lo = d0 - plan.bounds.max_overlap
-    where = d0 if plan.bounds.strongly_nonlinear else r_lo
-    dg = min(r_lo * r_lo * RSQ_RELATIVE_SPACING * budget.table_factor(s.tolerance),
+    r_reach = d0 - plan.bounds.max_overlap / TABLE_MARGIN
+    where = d0 if plan.bounds.strongly_nonlinear else r_reach
+    dg = min(r_reach * r_reach * RSQ_RELATIVE_SPACING * budget.table_factor(s.tolerance),
              2.0 * where * plan.budget.table_spacing)
     n = math.ceil((d0 * d0 - r_lo * r_lo) / dg) + 1
     return int(min(max(n, 1000), MAX_TABLE_POINTS))
