@@ -28,7 +28,7 @@ from granchain.model.plan import MAX_OVERLAP_FRACTION, Plan, plan
 from granchain.model.scene import Scene
 
 
-def run(scene: Scene | Plan, out):
+def run(scene: Scene | Plan, out, accept_precision=None):
     """``jobs.run.run_scene``; returns (record, LAMMPS trajectory, reference
     trajectory), the two as the cross-check compared them (at the plan's
     rounding floor, ``crosscheck.rounding_floor``, which run_scene passes)."""
@@ -41,7 +41,7 @@ def run(scene: Scene | Plan, out):
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(crosscheck, "compare", compare)
-        rec = job.run_scene(scene, out)
+        rec = job.run_scene(scene, out, accept_precision=accept_precision)
     return rec, seen["lammps"], seen["ref"]
 
 
@@ -291,7 +291,8 @@ def weakest(tmp_path_factory):
     runs = {}
     for v in (1e-6, 1e-3):
         pl = plan(Scene(grains=1000, v_impulse=v))
-        runs[v] = (pl, *run(pl, folder / f"v{v:g}"))
+        # v_i = 1e-6 is beyond the tolerance's resolution: run only as accepted
+        runs[v] = (pl, *run(pl, folder / f"v{v:g}", accept_precision=0.05 if v < 1e-3 else None))
     return runs
 
 
@@ -319,7 +320,8 @@ def test_weakest_impulse_is_resolved_to_the_rounding_floor(weakest):
     pl, rec, lmp, ref = weakest[1e-6]
     floor = crosscheck.rounding_floor(pl, deck.layout(pl))
     check = json.loads((rec.out / "crosscheck.json").read_text())
-    assert check["status"] == "passed" and check["noise_floor"] == pytest.approx(floor)
+    # the floor exceeds the tolerance at the weakest probe: unresolved, never passed
+    assert check["status"] == "unresolved" and check["noise_floor"] == pytest.approx(floor)
     reached = [p for p in check["probes"] if p["reached"]]
     assert len(reached) == len(pl.schedule.probe_grains)
     dv = max(p["max_abs_dv"] for p in reached)
@@ -544,9 +546,11 @@ def test_hundred_thousand_grains(tmp_path):
     """
     s = Scene(grains=100_000, depth=100, duration=1.0, snapshots=4)
     pl = plan(s)
-    rec, lmp, ref = run(pl, tmp_path / "big")
+    with pytest.raises(InputError, match="engine=reference"):
+        run(pl, tmp_path / "refused")             # the floor is beyond the tolerance
+    rec, lmp, ref = run(pl, tmp_path / "big", accept_precision=1e-3)
     cc = rec.crosscheck
-    assert cc["status"] == "passed"
+    assert cc["status"] == "unresolved" and cc["resolution"] <= cc["predicted_resolution"]
     scene_json = json.loads((rec.out / "scene.json").read_text())
     timings = scene_json["timings"]
     for key in ("engine_s", "reference_s", "total_s", "peak_memory_mb"):

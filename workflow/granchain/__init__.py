@@ -26,14 +26,19 @@ from .model.scene import Scene  # noqa: E402
 from .record import RunRecord  # noqa: E402
 
 
-def run(scene: Scene, out="granchain-run", progress=None) -> RunRecord:
+def run(scene: Scene, out="granchain-run", progress=None,
+        accept_precision: float | None = None) -> RunRecord:
     """Run ``scene`` end to end into the folder ``out`` and return its record
     (``status``, exponents, cross-check, timings, and the probe arrays in
     ``probes``). A failed run is a record too (its status says how it failed);
-    bad input raises InputError before anything runs. ``progress``: a callable
-    taking one line of text, or None."""
+    bad input raises InputError before anything runs, and so does a LAMMPS
+    run whose cross-check could not resolve its tolerance (LAMMPS's rounding
+    on a long chain or under a weak impulse), unless ``accept_precision`` is at
+    least the precision predicted: the run then reports its cross-check as
+    ``unresolved``. ``progress``: a callable taking one line of text, or None."""
     from .jobs.run import run_scene
-    return run_scene(scene, out, progress=progress or (lambda msg: None))
+    return run_scene(scene, out, progress=progress or (lambda msg: None),
+                     accept_precision=accept_precision)
 
 
 __all__ = ["Scene", "Plan", "plan", "run", "RunRecord", "InputError", "EngineError",

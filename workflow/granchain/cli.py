@@ -23,6 +23,7 @@ from .model.scene import ENGINES, INTEGER_FIELDS, PAIRS, TABLE_SPACINGS, TABLE_S
 
 DEFAULT_OUT = "granchain-run"
 SCENE_FIELDS = {f.name for f in dataclasses.fields(Scene)}
+RUN_PARAMETERS = {"accept_precision"}   # run_scene's own parameters, advised as field=value
 
 
 def flag(name: str) -> str:
@@ -37,11 +38,11 @@ def flags_in(text: str) -> str:
     """A library message with its ``field=value`` advice written as options
     (``timestep=0.001`` becomes ``--timestep 0.001``)."""
     return re.sub(r"\b([a-z][a-z_]*)=", lambda m: (flag(m.group(1)) + " ")
-                  if m.group(1) in SCENE_FIELDS else m.group(0), text)
+                  if m.group(1) in SCENE_FIELDS | RUN_PARAMETERS else m.group(0), text)
 
 
 def _refusal(exc: InputError) -> str:
-    return f"granchain: {flag(exc.option)}: got {exc.value!r}; {exc.allowed}"
+    return f"granchain: {flag(exc.option)}: got {exc.value!r}; {flags_in(exc.allowed)}"
 
 
 class _Parser(argparse.ArgumentParser):
@@ -232,13 +233,17 @@ def scene_from_args(args, axes: dict | None = None) -> Scene:
     return inputs.scene(given, materials_file=materials)
 
 
-def prepared(scene: Scene):
+def prepared(scene: Scene, accept_precision: float | None = None):
     """The scene's plan and deck layout: every check that needs more than one
-    input, before anything runs."""
+    input, before anything runs, LAMMPS's predicted precision included
+    (``jobs.run.check_precision``)."""
     from .engines import deck
+    from .jobs.run import check_precision
     from .model.plan import plan
     pl = plan(scene)
-    return pl, deck.layout(pl)
+    lay = deck.layout(pl)
+    check_precision(pl, lay, accept_precision)
+    return pl, lay
 
 
 def sweep_from_args(args) -> list[Scene]:
@@ -279,7 +284,9 @@ def _report(rec) -> str:
     cc = summary["crosscheck"]
     if cc.get("max_rel_velocity_diff") is not None:
         lines.append(f"cross-check: max |dv|/max|v| = {cc['max_rel_velocity_diff']:.2e} "
-                     f"(tolerance {cc['tolerance']:g}, {cc['status']})")
+                     f"(tolerance {cc['tolerance']:g}, {cc['status']}"
+                     + (f": resolves {cc['resolution']:.2g}" if cc["status"] == "unresolved" else "")
+                     + ")")
     lines.append(f"{'quantity':<13}{'exponent':>10}{'stderr':>9}{'system.':>9}{'theory':>9}   fit range")
     for q, f in summary["exponents"].items():
         th = summary["theory_weak"][q]
@@ -298,10 +305,14 @@ def _report(rec) -> str:
 def _run_options(p):
     p.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--accept-precision", dest="accept_precision", type=_number, default=None,
+                   help="run with LAMMPS even where its rounding is predicted beyond the "
+                        "cross-check's tolerance, up to this relative precision; the "
+                        "cross-check is then reported unresolved, never passed")
 
 
 def _run_prepare(args):
-    pl, _ = prepared(scene_from_args(args))
+    pl, _ = prepared(scene_from_args(args), args.accept_precision)
     return pl, _out(args, replace=True)
 
 
@@ -309,7 +320,7 @@ def _run(args, context) -> int:
     from . import store
     from .jobs import run
     pl, out = context
-    rec = run.run_scene(pl, out, progress=_progress(args))
+    rec = run.run_scene(pl, out, progress=_progress(args), accept_precision=args.accept_precision)
     if not rec.ok:
         print(f"granchain: {flags_in(rec.message)}", file=sys.stderr)
         if args.json and rec.status == "crosscheck_failed":
@@ -543,6 +554,32 @@ def _stress(args, out) -> int:
     return 0 if summary["chosen_step_inside"] else 1
 
 
+def _precision_options(p):
+    p.add_argument("--out", default="results/asymptotics",
+                   help="output folder of lammps_precision.csv and .png (default "
+                        "results/asymptotics)")
+    p.add_argument("--quick", action="store_true", help="a small grid (under a minute)")
+
+
+def _precision_prepare(args):
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError("out", args.out, "expected a folder")
+    return out
+
+
+def _precision(args, out) -> int:
+    from .jobs import precision
+    rows, code = _published(lambda: precision.measure(out, quick=args.quick,
+                                                      progress=_progress(args)), out)
+    if rows is None:
+        return code
+    ratios = [r["ratio"] for r in rows]
+    print(f"{out / precision.CSV}: {len(rows)} points, measured / predicted "
+          f"{min(ratios):.2g} to {max(ratios):.2g}")
+    return 0
+
+
 @dataclasses.dataclass(frozen=True)
 class Command:
     """One subcommand: help, description, parents (shared options), its own
@@ -584,6 +621,10 @@ COMMANDS = {
                       "in-house scheme, set it beside the scene's own step; track the energy "
                       "over long runs; time a 1e5-grain run.", ("quiet",), _stress_options,
                       _stress_prepare, _stress),
+    "precision": Command("LAMMPS's rounding error against its prediction",
+                         "Map LAMMPS's difference from the reference over chain length and "
+                         "impulse (short runs) against the cross-check's rounding floor.",
+                         ("quiet",), _precision_options, _precision_prepare, _precision),
 }
 
 

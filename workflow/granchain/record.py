@@ -3,7 +3,9 @@
 ``status`` is one of ``STATUSES``:
 
 - ``ok``: both engines ran, the cross-check passed (or the reference ran
-  alone), everything was measured; published as the run folder;
+  alone, or the run accepted a precision the cross-check cannot vouch for
+  and its cross-check is ``unresolved``), everything was measured; published
+  as the run folder;
 - ``crosscheck_failed``: LAMMPS and the reference disagree beyond the
   tolerance; measured, but published as ``<out>.failed`` and not a result;
 - ``unstable``: a run-time guard stopped an engine (``failure`` says which,
@@ -29,6 +31,11 @@ from . import store
 from .engines import deck as _deck
 
 STATUSES = ("ok", "crosscheck_failed", "unstable", "engine_error")
+# a cross-check's own status: ``passed`` (within the tolerance, which the floor
+# resolves), ``failed``, ``unresolved`` (within tolerance plus floor, but the
+# floor exceeds the tolerance at the weakest reached probe, so the check
+# vouches only for its ``resolution``), ``not run`` (the reference alone)
+CROSSCHECK_STATUSES = ("passed", "failed", "unresolved", "not run")
 FILE = "record.json"
 PROBES = "probes.npz"
 
@@ -39,8 +46,10 @@ class RunRecord:
 
     inputs: the scene's inputs as given; derived: what the plan and the deck
     chose (as in ``scene.json``). exponents: per quantity ``{exponent, stderr,
-    systematic, fit_range}`` or None. crosscheck: ``status``,
-    ``max_rel_velocity_diff``, ``tolerance``, ``resolution``. timings:
+    systematic, fit_range}`` or None. crosscheck: ``status`` (one
+    of ``CROSSCHECK_STATUSES``), ``max_rel_velocity_diff``, ``tolerance``,
+    ``resolution``, and for a run that accepted a precision
+    ``accepted_precision`` and ``predicted_resolution``. timings:
     ``engine_s``, ``reference_s``, ``overhead_s``, ``total_s``,
     ``peak_memory_mb``. files: what the run folder holds, by role. failure: for
     a failed run, ``kind`` and ``message`` (and for ``unstable`` the guard's
@@ -62,6 +71,17 @@ class RunRecord:
     def __post_init__(self):
         if self.status not in STATUSES:
             raise ValueError(f"status must be one of {', '.join(STATUSES)}, not {self.status!r}")
+        check = (self.crosscheck or {}).get("status")
+        if check is not None and check not in CROSSCHECK_STATUSES:
+            raise ValueError(f"crosscheck status must be one of {', '.join(CROSSCHECK_STATUSES)}, "
+                             f"not {check!r}")
+        if check == "unresolved" and self.status == "crosscheck_failed":
+            raise ValueError("an unresolved cross-check is not a failed one")
+
+    @property
+    def resolved(self) -> bool:
+        """The cross-check vouches for its tolerance (passed), or none was run."""
+        return (self.crosscheck or {}).get("status") in ("passed", "not run", None)
 
     @property
     def ok(self) -> bool:

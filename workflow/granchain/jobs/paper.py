@@ -70,7 +70,24 @@ class Figures:
 
     def scenes(self) -> list[Scene]:
         every = self.fig3() + self.crossover() + self.fig4() + self.fig1() + [self.weak()]
-        return list({sweep.key(s): s for s in every}.values())
+        return [_resolvable(s) for s in {sweep.key(s): s for s in every}.values()]
+
+
+def _resolvable(scene: Scene) -> Scene:
+    """``scene``, or the same scene with the reference engine alone where
+    LAMMPS's cross-check is predicted not to resolve its tolerance (its
+    rounding floor at the deepest probe beyond LAMMPS's share of the budget;
+    ``crosscheck.refuse_unresolvable``): of the full plan, only p = 1.1 at
+    v_i = 1e-3 (predicted 3.8e-5 against 3.5e-5). The reference is the more
+    precise engine there, and the scene's record says it ran alone."""
+    from ..analysis import crosscheck
+    from ..errors import InputError
+    pl = make_plan(scene)
+    try:
+        crosscheck.refuse_unresolvable(pl, deck.layout(pl))
+    except InputError:
+        return scene.replace(engine="reference")
+    return scene
 
 
 FULL = Figures("full", grains=3000)

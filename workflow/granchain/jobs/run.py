@@ -14,6 +14,7 @@ result in every one of those cases.
 
 from __future__ import annotations
 
+import math
 import platform
 import resource
 import subprocess
@@ -27,7 +28,7 @@ from .. import __version__, plots, record, store
 from ..analysis import crosscheck, fits, observables
 from ..engines import deck, guard, lammps, reference, registry
 from ..engines.dumps import SegmentReader
-from ..errors import EngineError, StabilityError
+from ..errors import EngineError, InputError, StabilityError
 from ..model import theory
 from ..model.plan import Plan, plan as make_plan
 from ..model.scene import Scene
@@ -185,15 +186,24 @@ def _impulse_velocity(plan: Plan) -> float:
     return plan.statics.velocity * (u.velocity if u.system == "si" else 1.0)
 
 
-def _analyse(plan: Plan, lay: deck.Layout, tmp: Path, ref, traj, progress):
+def _analyse(plan: Plan, lay: deck.Layout, tmp: Path, ref, traj, progress,
+             accepted: dict | None = None):
     """The cross-check (in the run's units), then peaks, fits and both figures
-    (in the output's units)."""
+    (in the output's units). ``accepted``: the precision the caller accepted
+    and the one predicted, recorded beside the verdict."""
     traj = ref.trajectory if traj is None else traj
     if plan.scene.engine == "lammps":
         check = crosscheck.compare(traj, ref.trajectory, plan.statics.velocity,
                                    plan.budget.crosscheck_tolerance,
                                    crosscheck.rounding_floor(plan, lay))
         check = crosscheck.in_units(check, plan.statics.units)
+        if accepted is not None:
+            check.update(accepted)
+            if check["status"] == "passed":
+                # the plan predicted a floor beyond the tolerance: a run allowed
+                # only by accepting that precision is never "passed"
+                check["status"] = "unresolved"
+                check.setdefault("reason", "run with an accepted precision beyond the tolerance")
     else:
         check = {"status": "not run", "max_rel_velocity_diff": None,
                  "reason": "engine is the reference integrator"}
@@ -241,16 +251,40 @@ def _record_failure(plan: Plan, lay, tmp: Path, out: Path, exc: EngineError,
     return rec
 
 
+def check_precision(plan: Plan, lay: deck.Layout, accept_precision: float | None = None):
+    """Refuse (InputError) a LAMMPS run whose cross-check could not fail at its
+    tolerance (``crosscheck.refuse_unresolvable``); for a run allowed only by
+    ``accept_precision``, what its verdict records of that (else None)."""
+    if accept_precision is not None:
+        ok = (isinstance(accept_precision, (int, float)) and not isinstance(accept_precision, bool)
+              and math.isfinite(accept_precision) and accept_precision > 0)
+        if not ok:
+            raise InputError("accept_precision", accept_precision, "expected a number > 0, the "
+                             "relative precision accepted of the cross-check")
+    predicted = crosscheck.refuse_unresolvable(plan, lay, accept_precision)
+    if predicted is None or predicted <= plan.budget.crosscheck_tolerance:
+        return None
+    return {"accepted_precision": float(accept_precision), "predicted_resolution": predicted}
+
+
 def run_scene(scene: Scene | Plan, out, progress=lambda msg: None,
-              keep_dumps: bool = True, concurrent: bool = True) -> record.RunRecord:
+              keep_dumps: bool = True, concurrent: bool = True,
+              accept_precision: float | None = None) -> record.RunRecord:
     """Run ``scene`` (or its plan) into the folder ``out``, replaced only by a
     complete run that passed; returns the run's record, whatever its status
     (see the module). ``keep_dumps=False`` deletes LAMMPS's raw dumps once they
-    are read; ``concurrent=False`` runs the two engines one after the other."""
+    are read; ``concurrent=False`` runs the two engines one after the other.
+
+    A LAMMPS run whose cross-check is predicted not to resolve its tolerance
+    (``crosscheck.refuse_unresolvable``) raises InputError before anything is
+    written, unless ``accept_precision`` is at least the predicted resolution:
+    the run then goes ahead and its cross-check is ``unresolved``, never
+    ``passed``."""
     t_start = time.perf_counter()
     plan = scene if isinstance(scene, Plan) else make_plan(scene)
     scene = plan.scene
     lay = deck.layout(plan)
+    accepted = check_precision(plan, lay, accept_precision)
     out = store.check_writable(out, replace=True)
     sc = plan.schedule
     if sc.run_time > sc.echo_time:
@@ -261,7 +295,7 @@ def run_scene(scene: Scene | Plan, out, progress=lambda msg: None,
         try:
             ref, traj, engine_s, lammps_version, lammps_energy = _run_engines(
                 plan, lay, tmp, progress, concurrent)
-            traj, peaks, check = _analyse(plan, lay, tmp, ref, traj, progress)
+            traj, peaks, check = _analyse(plan, lay, tmp, ref, traj, progress, accepted)
         except EngineError as exc:
             return _record_failure(plan, lay, tmp, out, exc, t_start)
         fitted = fits.fit_peaks(peaks, plan)
@@ -312,7 +346,7 @@ def run_scene(scene: Scene | Plan, out, progress=lambda msg: None,
                        for q, f in fitted.items()},
             theory_weak=th,
             crosscheck={k: check.get(k) for k in ("status", "max_rel_velocity_diff", "tolerance",
-                                                  "resolution")},
+                                                  "resolution", *(accepted or {}))},
             timings=timings,
             files={k: str(target / v) for k, v in FILES.items()
                    if (tmp / v).exists() or k == "record"},

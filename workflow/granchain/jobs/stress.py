@@ -176,8 +176,15 @@ def scale_run(grains: int, progress) -> dict:
     its peak memory is its own."""
     progress(f"scale: granchain run on {grains} grains, duration {SCALE_DURATION:g}")
     with tempfile.TemporaryDirectory() as tmp:
+        # LAMMPS's rounding on a chain this long is beyond the cross-check's
+        # tolerance: the run is accepted at the predicted precision, and its
+        # cross-check says unresolved (this run measures time and memory)
+        from ..analysis import crosscheck
+        pl = make_plan(Scene(grains=grains, duration=SCALE_DURATION))
+        accept = crosscheck.predicted_resolution(pl, deck.layout(pl))
         cmd = [sys.executable, "-m", "granchain", "run", "--grains", str(grains),
-               "--duration", str(SCALE_DURATION), "--json", "--quiet", "--out", f"{tmp}/run"]
+               "--duration", str(SCALE_DURATION), "--json", "--quiet", "--out", f"{tmp}/run",
+               "--accept-precision", repr(max(accept, pl.budget.crosscheck_tolerance))]
         t0 = time.perf_counter()
         res = subprocess.run(cmd, capture_output=True, text=True)
         wall = time.perf_counter() - t0

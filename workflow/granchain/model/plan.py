@@ -54,6 +54,15 @@ FIT_FROM_FRACTION = 1.0 / 24.0   # fits start at this fraction of the measured d
 PROBES_ABOVE = 6             # probes between grain 1 and the fit range
 SEGMENTS = 8                 # run segments, each with its own dump files
 REFLECTION_GUARD = 1.1       # the floor's echo must stay this far (in time) from the last sample
+# The leading peak's estimate from below: v_i * PEAK_PREFACTOR * p**PEAK_P_POWER
+# * h**a, a = -(1/3 + 1/p)/4 (Eq. 22). Measured with the reference on 1000
+# grains, v_i = 1e-3, the prefactor at the deepest probe (h ~ 800) is 1.06,
+# 0.99, 0.93, 0.80, 0.65, 0.46, 0.33, 0.24 for p = 1, 1.1, 1.2, 1.5, 2, 3, 5,
+# 10 (0.80 again at h = 2495 on 3000 grains, p = 1.5), above p**-0.7 at every
+# p; a stronger impulse only raises it (2 to 3.7 at v_i = 1e3, where gravity
+# matters less and the peak decays more slowly).
+PEAK_PREFACTOR = 1.0
+PEAK_P_POWER = -0.7
 
 
 class _Value:
@@ -493,6 +502,35 @@ def _plan(s: Scene, st: Statics) -> Plan:
                         echo_time=travel.echo_time(depth))
     return Plan(scene=s, statics=st, bounds=bounds, budget=plan_budget, schedule=schedule,
                 travel=travel)
+
+
+def peak_estimate(v_impulse: float, p: float, h) -> np.ndarray:
+    """Estimate from below of the leading velocity peak at depth ``h`` (grains
+    from the top, h >= 1) after an impulse ``v_impulse`` on grain 1:
+    ``v_i * PEAK_PREFACTOR * p**PEAK_P_POWER * h**(-(1/3 + 1/p)/4)`` (the weak
+    law, Eq. 22, with a prefactor measured below the reference's at every p),
+    never above the impulse. Strong impulses decay more slowly, so this only
+    errs low for them."""
+    h = np.maximum(np.asarray(h, dtype=float), 1.0)
+    a = -(1.0 / 3.0 + 1.0 / p) / 4.0
+    return np.minimum(v_impulse, v_impulse * PEAK_PREFACTOR * p ** PEAK_P_POWER * h ** a)
+
+
+def smallest_peak(pl: Plan) -> float | None:
+    """The plan's estimate (``peak_estimate``) of the smallest leading peak its
+    probes see: the deepest probe's whose peak passes within the run
+    (``travel.peak_time``, a slow bound), depth counted from the first grain
+    that moves. A probe the front reaches before the run ends but its peak
+    does not records less than its peak; the cross-check's own verdict, from
+    what the probes did record, covers those. None without an impulse."""
+    v = pl.statics.velocity
+    if not v > 0.0:
+        return None
+    grains = pl.schedule.probe_grains
+    passed = [g for g in grains if pl.travel.peak_time(g - pl.statics.first_grain)
+              <= pl.schedule.run_time]
+    h = np.array(passed or [pl.statics.first_grain], dtype=float) - pl.statics.first_grain + 1
+    return float(np.min(peak_estimate(v, pl.scene.p, h)))
 
 
 def _length(u: Units) -> float:
