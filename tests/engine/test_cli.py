@@ -42,9 +42,11 @@ def test_quiet_chain_reports_null_exponents(tmp_path):
 
 @pytest.mark.lammps
 def test_crosscheck_failure_exits_nonzero_and_is_marked(tmp_path):
-    # LAMMPS's table and rounding put it 5.7e-8 (relative) from the reference at v_i = 1, an
-    # absolute dv far above the 1e-10 floor: a tolerance of 1e-9 cannot pass
-    res = granchain("run", "--grains", "200", "--v-impulse", "1", "--crosscheck-tolerance", "1e-9",
+    # the compact deck's own table leaves LAMMPS 1.3e-11 (relative) from the reference at
+    # v_i = 1, under the floor's resolution 3.4e-10; a 1000-knot table puts it 3.2e-7 away,
+    # an absolute dv far above the 1e-10 floor: a tolerance of 1e-9 cannot pass
+    res = granchain("run", "--grains", "200", "--v-impulse", "1", "--table-points", "1000",
+                    "--crosscheck-tolerance", "1e-9",
                     "--quiet", "--json", "--out", str(tmp_path / "f"))
     assert res.returncode == 1 and "cross-check failed" in res.stderr
     assert json.loads(res.stdout)["crosscheck"]["status"] == "failed"
