@@ -20,7 +20,7 @@ from granchain import Scene, plan
 from granchain.engines import reference
 from granchain.jobs import run as pipeline
 from granchain.model import inputs, theory
-from granchain.model.chain import Chain, Segment, Striker, hertz_eta, sphere_mass
+from granchain.model.chain import Chain, Segment, hertz_eta, sphere_mass
 from granchain.model.materials import BUILT_IN
 from granchain.model.units import PROGRAM
 
