@@ -78,7 +78,11 @@ def test_crosscheck_allows_the_noise_floor_but_not_more():
 
     def traj(vel):
         return Trajectory(t, np.array([5]), vel, np.zeros_like(vel), np.zeros(0), empty)
-    ok = crosscheck.compare(traj(v + 5e-11), traj(v), 1e-6, 2e-5)     # under 2e-11 + 1e-10
-    bad = crosscheck.compare(traj(v + 5e-10), traj(v), 1e-6, 2e-5)
+    # the floor (1e-10) is 1e-4 of this peak: a tolerance of 2e-4 can be resolved
+    ok = crosscheck.compare(traj(v + 5e-11), traj(v), 1e-6, 2e-4)     # under 2e-10 + 1e-10
+    bad = crosscheck.compare(traj(v + 5e-10), traj(v), 1e-6, 2e-4)
     assert ok["status"] == "passed" and bad["status"] == "failed"
     assert ok["max_rel_velocity_diff"] == pytest.approx(5e-5)
+    # a tolerance of 2e-5 cannot be: the same difference is then no pass
+    blind = crosscheck.compare(traj(v + 5e-11), traj(v), 1e-6, 2e-5)
+    assert blind["status"] == "unresolved"
