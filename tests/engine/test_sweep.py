@@ -46,8 +46,9 @@ def granchain(*args):
 
 @pytest.mark.lammps
 def test_failed_scene_is_reported_and_others_finish(tmp_path):
-    # a 100-knot table is far off the power law: that scene's cross-check fails
-    res = subprocess.run(granchain("sweep", "--grains", "80", "--table-points", "100,20000",
+    # a 1000-knot table is off the power law by 5e-3 of the signal (a 100-knot one, on the
+    # compact deck, lets a contact leave the table: unstable): that scene's cross-check fails
+    res = subprocess.run(granchain("sweep", "--grains", "80", "--table-points", "1000,20000",
                                    "--out", str(tmp_path / "s"), "--quiet"),
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 1 and "failed" in res.stderr

@@ -135,6 +135,9 @@ def _scene_parent(axes: bool) -> argparse.ArgumentParser:
     parent.add_argument("--literal-deck", action="store_true",
                         help="write the deck with the real diameter (coordinates up to N*D0, "
                              "more rounding) instead of the compact, equivalent geometry")
+    parent.add_argument("--no-window", action="store_true",
+                        help="integrate the whole chain at every step, in both engines, instead "
+                             "of only the grains the signal can have reached")
     return parent
 
 
@@ -223,6 +226,8 @@ def scene_from_args(args, axes: dict | None = None) -> Scene:
     given = {k: v for k, v in vars(args).items() if k in SCENE_FIELDS and v is not None}
     if args.literal_deck:
         given["compact_deck"] = False
+    if getattr(args, "no_window", False):
+        given["window"] = False
     given.update({k: v[0] for k, v in (axes or {}).items()})
     for extra in ("material", "floor"):
         if getattr(args, extra, None) is not None:
