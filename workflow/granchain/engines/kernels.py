@@ -57,23 +57,40 @@ def _law(d, p, law):
 
 
 @_jit
+def _excess(delta0, eta, f0, psi, below, j, p, law):
+    d = delta0[j] + (psi[j] - below)
+    if d < 0.0:
+        d = 0.0
+    return _law(d, p, law) * eta[j] - f0[j]
+
+
+@_jit
 def _accelerate(psi, a, e, delta0, eta, f0, inv_m, p, law, n, floor):
     """``chain_acceleration`` on one chain (1-D rows): grains ``:n`` computed,
-    grain n + 1 held; ``e`` is scratch for the contact forces."""
+    grain n + 1 held; ``e`` is scratch for the contact forces. Each law has
+    its own loop over the contacts with a grain below, so the compiler
+    vectorises the exact ones."""
     full = psi.shape[0]
-    if n < full:
-        contacts = n
-    elif floor:
-        contacts = full
+    inner = n if n < full else full - 1
+    if law == 1:
+        for j in range(inner):
+            d = max(delta0[j] + (psi[j] - psi[j + 1]), 0.0)
+            e[j] = (np.sqrt(d) * d) * eta[j] - f0[j]
+    elif law == 2:
+        for j in range(inner):
+            d = max(delta0[j] + (psi[j] - psi[j + 1]), 0.0)
+            e[j] = (d * d) * eta[j] - f0[j]
+    elif law == 3:
+        for j in range(inner):
+            d = max(delta0[j] + (psi[j] - psi[j + 1]), 0.0)
+            e[j] = d * eta[j] - f0[j]
     else:
-        contacts = full - 1
-    for j in range(contacts):
-        below = psi[j + 1] if j + 1 < full else 0.0
-        d = delta0[j] + (psi[j] - below)
-        if d < 0.0:
-            d = 0.0
-        e[j] = _law(d, p, law) * eta[j] - f0[j]
-    a[0] = -e[0] * inv_m[0] if contacts > 0 else 0.0
+        for j in range(inner):
+            d = max(delta0[j] + (psi[j] - psi[j + 1]), 0.0)
+            e[j] = (d ** p) * eta[j] - f0[j]
+    if n >= full and floor:          # the last grain on the floor
+        e[full - 1] = _excess(delta0, eta, f0, psi, 0.0, full - 1, p, law)
+    a[0] = -e[0] * inv_m[0] if (inner > 0 or floor) else 0.0
     last = n if (n < full or floor) else full - 1
     for i in range(1, last):
         a[i] = (e[i - 1] - e[i]) * inv_m[i]
@@ -98,10 +115,10 @@ def verlet(psi, v, a, e, delta0, eta, f0, inv_m, p, law, dts, steps, n, floor):
     (B, N), in place: one velocity-Verlet substep of each ``dts[k]`` per step
     (``[dt]``: Verlet; ``[w1 dt, w0 dt, w1 dt]``: Yoshida-4)."""
     for b in range(psi.shape[0]):
+        x, u, f, scratch = psi[b], v[b], a[b], e[b]
         for _ in range(steps):
             for dt in dts:
-                _verlet_substep(psi[b], v[b], a[b], e[b], delta0, eta, f0, inv_m, p, law,
-                                dt, n, floor)
+                _verlet_substep(x, u, f, scratch, delta0, eta, f0, inv_m, p, law, dt, n, floor)
 
 
 @_jit
