@@ -10,10 +10,8 @@ an interrupted run leaves the previous files whole.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
-import os
 import time
 from pathlib import Path
 
@@ -99,10 +97,8 @@ class Stored:
         return self.record.exponents
 
     def peaks(self) -> dict[str, np.ndarray]:
-        with open(self.folder / "peaks.csv") as fh:
-            rows = list(csv.DictReader(fh))
-        return {c: np.array([float(r[c]) if r[c] else np.nan for r in rows])
-                for c in observables.COLUMNS}
+        table = store.read_csv(self.folder / "peaks.csv")
+        return {c: table[c] for c in observables.COLUMNS}
 
     def snapshots(self):
         with np.load(self.folder / "snapshots.npz") as z:
@@ -461,10 +457,8 @@ def discussion(plan: Figures, stored, scaling, cross_rows) -> list[str]:
 
 
 def _atomic_figure(fn, path: Path, *args):
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    result = fn(*args, tmp)
-    os.replace(tmp, path)
-    return result
+    with store.new_file(path, suffix=".tmp.png") as tmp:
+        return fn(*args, tmp)
 
 
 def reproduce(out, quick: bool = False, jobs: int | None = None, decks: Path | None = None,
