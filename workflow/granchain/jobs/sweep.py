@@ -7,7 +7,8 @@ whenever the analysis of a run changes meaning.
 A scene folder is published only when complete, its record included (see
 ``store`` and ``record``), so an interrupted sweep keeps every finished scene
 and a rerun of the same command computes only what is missing; a scene that
-failed is retried. ``OUT/sweep.json`` and ``OUT/sweep.csv`` index every scene
+failed is retried, and so is one whose files no longer match its manifest
+(truncated, edited, or written before manifests), saying so. ``OUT/sweep.json`` and ``OUT/sweep.csv`` index every scene
 of the grid with its status (and the finished scenes of other sweeps into the
 same folder), rewritten atomically after each one finishes. Scenes run on Dask
 (``cluster``). Sweeps into one folder may run at once: a scene is claimed by
@@ -90,13 +91,32 @@ def key(scene: Scene) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
-def finished(folder: Path) -> record.RunRecord | None:
-    """The stored record of a complete scene that passed, or None."""
+def finished(folder: Path, check: bool = True) -> record.RunRecord | None:
+    """The stored record of a complete scene that passed and, with ``check``,
+    whose files match its manifest; or None."""
+    return stored(folder, check)[0]
+
+
+def stored(folder: Path, check: bool = True) -> tuple[record.RunRecord | None, str | None]:
+    """A stored scene's record as ``finished`` gives it, and why it is not
+    reused when its folder is there but fails (its manifest is missing or its
+    files do not match it, its record does not read or is no pass)."""
+    if not folder.exists():
+        return None, None
     try:
         rec = record.RunRecord.load(folder, probes=False)
     except (OSError, ValueError, KeyError, TypeError):
-        return None
-    return rec if rec.ok else None
+        return None, "its record does not read"
+    if not rec.ok:
+        return None, None                      # a failed scene is retried, as ever
+    if check:
+        found = store.check_manifest(folder)
+        if found is None:
+            return None, "it has no manifest (written before manifests, damage unknown)"
+        if found:
+            more = f" and {len(found) - 1} more" if len(found) > 1 else ""
+            return None, f"it does not match its manifest ({found[0]}{more})"
+    return rec, None
 
 
 def _run_one(scene: Scene, folder: Path) -> tuple[record.RunRecord, str, str]:
@@ -216,8 +236,9 @@ def _write_index(out: Path, scenes, keys, entries):
             earlier = json.loads((out / INDEX_JSON).read_text()).get("scenes", [])
         except (OSError, ValueError):
             earlier = []
+        # other sweeps' scenes by their records (verify checks their files)
         rows += [r for r in earlier if r.get("key") not in ours and r.get("status") == "ok"
-                 and finished(out / "scenes" / r["key"]) is not None]
+                 and finished(out / "scenes" / r["key"], check=False) is not None]
         rows = list({r["key"]: r for r in rows}.values())
         store.write_json(out / INDEX_JSON, {"cache_version": CACHE_VERSION, "scenes": rows})
         inputs = [r["inputs"] for r in rows]
@@ -260,17 +281,22 @@ def run(scenes: list[Scene], out, jobs: int | None = None, quiet: bool = False,
     keys = [key(s) for s in scenes]     # plans every scene: bad input is refused before any runs
     (out / "scenes").mkdir(parents=True, exist_ok=True)
     for k in dict.fromkeys(keys):            # what killed attempts left (never a live one's)
-        store.clear_stale(out / "scenes" / k)
+        store.recover(out / "scenes" / k)
     entries = {}
     todo = []
+    damaged = {}
     for s, k in zip(scenes, keys):
-        rec = finished(out / "scenes" / k)
+        rec, why = stored(out / "scenes" / k)
         if rec is not None:
             entries[k] = _entry(s, k, rec, "cached")
         elif k not in {t[1] for t in todo}:
             todo.append((s, k))
+            if why is not None:
+                damaged[k] = (s, why)
     progress = Progress(len(set(keys)), len(entries), stream=stream, quiet=quiet)
     _write_index(out, scenes, keys, entries)
+    for k, (s, why) in damaged.items():
+        progress.note(f"recomputing scene {k} ({_label(s)}): {why}")
     progress.start()
     if not todo:
         progress.close()
