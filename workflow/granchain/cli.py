@@ -6,7 +6,9 @@ fields and parameters (``v_impulse``, ``out``); ``flag`` maps them to options
 (``--v-impulse``, ``--out``) here and nowhere else. Errors go to stderr as one
 line, ``granchain: <option>: <what is wrong>``; bad input exits with status 2
 before anything runs or is written, a failed run (LAMMPS error, instability,
-cross-check beyond tolerance) with status 1, an interrupted one with 130.
+cross-check beyond tolerance) or a folder that cannot be written (a full disk,
+a read-only file system: the path and the cause) with status 1, an
+interrupted one with 130.
 """
 
 from __future__ import annotations
@@ -543,6 +545,27 @@ def _stress(args, out) -> int:
     return 0 if summary["chosen_step_inside"] else 1
 
 
+def _verify_options(p):
+    p.add_argument("dir", metavar="DIR", help="a run folder or a sweep (or reproduce) folder")
+
+
+def _verify_prepare(args):
+    from . import verify
+    verify.kind(args.dir)     # refused here if it is neither
+    return Path(args.dir)
+
+
+def _verify(args, folder) -> int:
+    from . import verify
+    found, count = verify.verify(folder)
+    for line in found:
+        print(line)
+    runs = f"{count} run folder{'s' * (count != 1)}"
+    print(f"{folder}: {len(found)} finding{'s' * (len(found) != 1)} in {runs}" if found
+          else f"{folder}: intact ({runs} checked)", file=sys.stderr)
+    return 1 if found else 0
+
+
 @dataclasses.dataclass(frozen=True)
 class Command:
     """One subcommand: help, description, parents (shared options), its own
@@ -584,6 +607,11 @@ COMMANDS = {
                       "in-house scheme, set it beside the scene's own step; track the energy "
                       "over long runs; time a 1e5-grain run.", ("quiet",), _stress_options,
                       _stress_prepare, _stress),
+    "verify": Command("check a stored run or sweep folder against its manifests",
+                      "Check every file of a run folder, or of every scene of a sweep folder and "
+                      "its index, against its manifest (sizes, sha256) and the files against each "
+                      "other (statuses, fits, indexes); one line per finding; exit 0 only if "
+                      "all is intact.", (), _verify_options, _verify_prepare, _verify),
 }
 
 
@@ -618,6 +646,10 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("granchain: interrupted; earlier results are untouched", file=sys.stderr)
         return 130
+    except OSError as exc:     # a full disk, a read-only folder, no locks: the path and why
+        from . import store
+        print(f"granchain: {store.failure(exc)}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":
