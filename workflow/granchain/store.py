@@ -292,8 +292,10 @@ def is_free(path: Path) -> bool | None:
         return False
     try:
         fd = os.open(path, os.O_RDWR)
-    except OSError:
+    except FileNotFoundError:
         return None
+    except OSError:
+        return False           # cannot tell (another user's lock): taken as held
     try:
         free = lock_fd(fd, Path(path), block=False)
     finally:
@@ -588,6 +590,7 @@ def publish(tmp: Path, out: Path) -> None:
     if not replaceable(out):
         raise InputError("out", str(out), "exists and holds files granchain did not write")
     try:
+        recover(out)           # what a kill left beside it (this staging's lock is held)
         base = _started_from(tmp, out)
         seal(tmp)
         _pause("sealed")

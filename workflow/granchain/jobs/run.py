@@ -1,8 +1,9 @@
 """One scene end to end: plan, deck, engines, cross-check, measure, fit, record, plot, publish.
 
 ``run_scene(scene, out)`` builds the run in a staging folder beside ``out``
-and publishes it by rename, so a folder under its own name is always a whole
-run; it returns the run's :class:`~granchain.record.RunRecord`. With the LAMMPS
+and publishes it by one exchange of names, its files fsynced and listed with
+their hashes in ``manifest.json`` first (``store.publish``), so a folder under
+its own name is always a whole run; it returns the run's :class:`~granchain.record.RunRecord`. With the LAMMPS
 engine the reference integrator runs at the same time on the other core
 (LAMMPS releases the GIL while it runs), and this core reads the dumps of
 LAMMPS's finished segments meanwhile. A run whose cross-check fails is still
@@ -37,7 +38,9 @@ FILES = {
     "peaks": "peaks.csv", "fit": "fit.json",
     "crosscheck": "crosscheck.json", "log": deck.LOG, "snapshots_png": "snapshots.png",
     "peaks_png": "peaks.png", "deck": deck.INPUT, "record": record.FILE,
+    "manifest": store.MANIFEST,
 }
+WRITTEN_LAST = ("record", "manifest")   # made after the list of files is taken
 FAILED = ".failed"       # suffix of the folder a failed run is published to
 
 
@@ -235,7 +238,7 @@ def _record_failure(plan: Plan, lay, tmp: Path, out: Path, exc: EngineError,
     rec = record.RunRecord(status=status, out=target, inputs=plan.scene.inputs(), derived=derived,
                            timings=timings, failure=failure,
                            files={k: str(target / v) for k, v in FILES.items()
-                                  if (tmp / v).exists() or k == "record"})
+                                  if (tmp / v).exists() or k in WRITTEN_LAST})
     rec.write(tmp)
     store.publish(tmp, target)
     return rec
@@ -315,7 +318,7 @@ def run_scene(scene: Scene | Plan, out, progress=lambda msg: None,
                                                   "resolution")},
             timings=timings,
             files={k: str(target / v) for k, v in FILES.items()
-                   if (tmp / v).exists() or k == "record"},
+                   if (tmp / v).exists() or k in WRITTEN_LAST},
             failure=failure, probes=traj.probes_npz())
         rec.write(tmp)
         if not keep_dumps:
