@@ -121,8 +121,8 @@ def check_run(folder: Path) -> list[str]:
             try:
                 with np.load(folder / name) as z:
                     arrays = {k: z[k] for k in z.files}
-            except (OSError, ValueError, EOFError) as exc:
-                found.append(f"{name}: does not read ({exc})")
+            except Exception as exc:   # damage fails in the zip, the header or the data alike
+                found.append(f"{name}: does not read ({type(exc).__name__}: {exc})")
                 continue
             if name == "probes.npz" and peaks is not None and "grain" in arrays and \
                     not np.array_equal(np.asarray(arrays["grain"], float), peaks["grain"]):
