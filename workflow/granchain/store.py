@@ -19,7 +19,6 @@ import math
 import os
 import platform
 import shutil
-import socket
 import sys
 import tempfile
 import time
@@ -334,6 +333,7 @@ def claim(folder: Path):
 #   .DIR.old-*      where the fallback publish moves the old run aside (``run`` inside)
 
 LOCK = ".staging.lock"    # in a staging folder, locked while its process builds it
+BASE = ".staging.base"    # in a staging folder: the publication of its target it started from
 SETUP_STALE_S = 60.0      # a folder still being set up after this long was left by a kill
 PAUSE_AT = "GRANCHAIN_PAUSE_AT"          # test hook: a step of publish() to stop at ...
 PAUSE_MARKER = "GRANCHAIN_PAUSE_MARKER"  # ... after writing this file (then sleep until killed)
@@ -399,13 +399,13 @@ def _locked_folder(out: Path, kind: str) -> tuple[Path, int]:
     """A fresh hidden folder ``.OUT.<kind>-*`` whose LOCK this process holds.
     Made under another name and renamed once locked: a folder named so is never
     seen before its lock is held, so recover() cannot take a live one. The lock
-    file says who holds it, and which publication of ``out`` it started from."""
+    file says who holds it, ``BASE`` which publication of ``out`` it started from."""
     setup = Path(tempfile.mkdtemp(prefix=f".{out.name}.setup-", dir=out.parent))
     lock = os.open(setup / LOCK, os.O_CREAT | os.O_RDWR, 0o600)
     try:
         lock_fd(lock, setup / LOCK)
-        os.write(lock, f"{os.getpid()} {socket.gethostname()}\n{out.name}\n{identity(out)}\n"
-                 .encode())
+        os.write(lock, f"{os.getpid()}\n".encode())   # who builds it (for a person, or a test)
+        (setup / BASE).write_text(f"{out.name}\n{identity(out)}\n")
         folder = setup.with_name(setup.name.replace(".setup-", f".{kind}-", 1))
         os.rename(setup, folder)
     except BaseException:
@@ -498,7 +498,7 @@ def rename_noreplace(src: Path, dst: Path) -> None:
 
 # -- manifests --------------------------------------------------------------------
 
-UNLISTED = (MANIFEST, LOCK)  # the files a manifest does not list
+UNLISTED = (MANIFEST, LOCK, BASE)  # the files a manifest does not list
 
 
 def file_entry(path: Path, sync: bool = False) -> dict:
@@ -606,10 +606,11 @@ def _started_from(tmp: Path, out: Path) -> str | None:
     """The publication of ``out`` that the staging folder ``tmp`` started from
     (None: not staged for ``out``, as a failed run published beside it)."""
     try:
-        lines = (tmp / LOCK).read_text().splitlines()
+        lines = (tmp / BASE).read_text().splitlines()
+        (tmp / BASE).unlink()
     except OSError:
         return None
-    return lines[2] if len(lines) >= 3 and lines[1] == out.name else None
+    return lines[1] if len(lines) >= 2 and lines[0] == out.name else None
 
 
 def _overtaken(out: Path) -> StoreError:

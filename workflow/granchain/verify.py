@@ -62,7 +62,8 @@ def _close(a, b) -> bool:
 def _same_fit(stored: dict | None, refit: dict | None, keys) -> bool:
     if stored is None or refit is None:
         return stored is None and refit is None
-    return all(_close(stored.get(k), store._clean(refit.get(k))) for k in keys)
+    refit = json.loads(store.json_text(refit))      # as fit.json would hold it
+    return all(_close(stored.get(k), refit.get(k)) for k in keys)
 
 
 def _json(folder: Path, name: str, found: list, skip: set):
