@@ -1,6 +1,7 @@
 import numpy as np
 import pytest
 
+from granchain import store
 from granchain.engines import deck, dumps
 from granchain.model.plan import plan
 from granchain.model.scene import Scene
@@ -90,6 +91,8 @@ def test_committed_decks_are_what_the_code_writes(name, v_impulse):
     from pathlib import Path
     folder = Path(__file__).resolve().parents[2] / "lammps_inputs" / name
     files = deck.build(plan(Scene(v_impulse=v_impulse)))
-    assert sorted(files) == sorted(f.name for f in folder.iterdir() if not f.name.startswith("."))
+    listed = [f.name for f in folder.iterdir() if not f.name.startswith(".")]
+    assert sorted([*files, store.MANIFEST]) == sorted(listed)
     for fname, text in files.items():
         assert (folder / fname).read_text() == text, fname
+    assert store.check_manifest(folder) == []      # published whole, as reproduce writes it
