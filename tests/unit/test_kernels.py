@@ -114,3 +114,22 @@ def test_blocks_cover_the_run_and_never_shrink():
 def test_first_call_is_timed():
     kernels.warm_up()
     assert kernels.first_call_s is not None and kernels.first_call_s >= 0.0
+
+
+def test_guard_on_the_window_sees_the_whole_chains_energy():
+    """Grains from n on never moved in a windowed run, so the guard sums their
+    energy once, from the start: the total it then sees is the whole chain's,
+    to the rounding of a sum over the chain (1e-12 of the impulse's energy)."""
+    from granchain.engines.guard import Guard
+    pl = plan(Scene(grains=600))
+    blocks = deck.deck_blocks(pl)
+    state = reference.start([pl], "verlet", pl.dt)
+    guard = Guard(pl, state.psi[0], state.v[0])
+    mid = blocks[len(blocks) // 2][0]
+    reference.integrate(state, mid, lambda *a: None, [mid], blocks)
+    n = next(size for end, size in blocks if end >= mid)
+    assert n < pl.grains
+    assert guard.check(state.psi[0], state.v[0]) is None
+    whole = guard.last
+    assert guard.check(state.psi[0], state.v[0], n) is None
+    assert whole != 0.0 and abs(guard.last - whole) <= 1e-12

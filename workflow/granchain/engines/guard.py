@@ -62,25 +62,44 @@ class Guard:
         self.max_overlap = plan.bounds.max_overlap
         self.scale = energy.impulse_energy(plan)
         self.e0 = float(energy.excess_energy(plan, psi0, v0))
+        # what the grains from n on hold at the start, for a run that keeps them
+        # there (a window): their energy and deepest overlap, summed from the end
+        parts = energy.energy_parts(plan, psi0, v0)
+        self._rest_energy = np.concatenate([np.cumsum(parts[::-1])[::-1], [0.0]])
+        overlaps = self.delta0 + energy.overlap_changes(psi0)
+        self._rest_deepest = np.concatenate([np.maximum.accumulate(overlaps[::-1])[::-1], [-np.inf]])
         self.worst = 0.0          # largest relative energy error seen
         self.last = np.nan        # (E - E0) / impulse energy at the last check, signed
 
-    def check(self, psi, v) -> str | None:
+    def check(self, psi, v, n: int | None = None) -> str | None:
+        """``n``: grains from n on are where they started (a window), so only
+        grains and contacts before n are computed."""
         self.last = np.nan
-        if not (np.isfinite(psi).all() and np.isfinite(v).all()):
+        full = len(psi)
+        n = full if n is None or n >= full else int(n)
+        if not (np.isfinite(psi[:n]).all() and np.isfinite(v[:n]).all()):
             return "positions or velocities are no longer finite (NaN or inf)"
-        deepest = float((self.delta0 + energy.overlap_changes(psi)).max())
+        if n < full:
+            d = psi[:n] - psi[1:n + 1]
+            deepest = max(float((self.delta0[:n] + d).max()), float(self._rest_deepest[n]))
+        else:
+            deepest = float((self.delta0 + energy.overlap_changes(psi)).max())
         if deepest > self.max_overlap:
             return (f"an overlap reached {deepest:.4g}, beyond the contact table's range "
                     f"(max overlap {self.max_overlap:.4g})")
         if self.scale > 0.0:
-            self.last = (float(energy.excess_energy(self.plan, psi, v)) - self.e0) / self.scale
+            if n < full:
+                e = float(energy.energy_parts(self.plan, psi[:n + 1], v[:n + 1],
+                                              contacts=n)[:n].sum()) + self._rest_energy[n]
+            else:
+                e = float(energy.excess_energy(self.plan, psi, v))
+            self.last = (e - self.e0) / self.scale
             self.worst = max(self.worst, abs(self.last))
             return energy_cause(self.last)
         return None
 
-    def enforce(self, step: int, psi, v) -> None:
-        cause = self.check(psi, v)
+    def enforce(self, step: int, psi, v, n: int | None = None) -> None:
+        cause = self.check(psi, v, n)
         if cause is not None:
             raise StabilityError(self.engine, cause, step, suggested_timestep(self.plan, self.dt))
 

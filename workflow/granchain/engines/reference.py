@@ -422,12 +422,15 @@ def run_batch(plans, steps=None, scheme: str = "verlet", window: bool | list = F
         if guards:
             stops.update(range(GUARD_EVERY, rec.steps + 1, GUARD_EVERY))
 
+    ends = np.array([e for e, _ in window], dtype=np.int64) if window else None
+
     def observe(step, psi, v):
+        n = None if ends is None else window[int(np.searchsorted(ends, step))][1]
         for j, rec in enumerate(recorders):
             if step <= rec.steps:
                 rec.take(step, psi[j], v[j])
                 if guards and (step % GUARD_EVERY == 0 or step == rec.steps):
-                    guards[j].enforce(step, psi[j], v[j])
+                    guards[j].enforce(step, psi[j], v[j], n)   # grains from n on never moved
 
     atom_steps = integrate(state, total, observe, stops, window or None)
     wall = (_time.perf_counter() - t0) / len(plans)

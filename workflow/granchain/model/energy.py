@@ -63,6 +63,21 @@ def excess_energy(plan, psi, v) -> np.ndarray:
     return kinetic + contact
 
 
+def energy_parts(plan, psi, v, contacts: int | None = None) -> np.ndarray:
+    """Grain n's kinetic energy plus contact n's excess energy (the one below
+    it), for each grain of one chain: their sum is ``excess_energy``. With
+    ``contacts``, ``psi`` and ``v`` are the chain's first grains and only that
+    many contacts (each with the grain below it) are computed."""
+    st = plan.statics
+    psi, v = np.asarray(psi, float), np.asarray(v, float)
+    k = len(psi) if contacts is None else int(contacts)
+    d = overlap_changes(psi)[:k] if contacts is None else psi[:k] - psi[1:k + 1]
+    eta = st.eta[:k] if isinstance(st.eta, np.ndarray) else st.eta
+    out = contact_excess_energy(st.overlaps[:k], d, eta, plan.scene.p)
+    mass = st.mass[:k] if isinstance(st.mass, np.ndarray) else st.mass
+    return out + 0.5 * mass * v[:k] ** 2
+
+
 def impulse_energy(plan) -> float:
     """The energy the impulse (or the striker) puts in above the static chain, the
     scale of every energy error (``plan.bounds.impulse_energy``)."""
