@@ -17,7 +17,11 @@ compiles every kernel on a two-grain chain; ``first_call_s`` reports how long
 that took in this process (a cache hit takes well under a second).
 
 Laws (``LAW_*``): the exact fast paths ``delta * sqrt(delta)`` (p = 3/2),
-``delta * delta`` (p = 2) and ``delta`` (p = 1); ``delta ** p`` otherwise.
+``delta * delta`` (p = 2) and ``delta`` (p = 1), bit for bit the NumPy code;
+a general p as ``F(delta0) ((1 + u)**p - 1)`` by its binomial series where the
+change ``u`` of the overlap is small (``_power_law``), which agrees with the
+NumPy code's ``F(delta0 + x) - F(delta0)`` to that difference's own rounding
+(its cancellation, eps F(delta0)), and ``delta ** p`` elsewhere.
 """
 
 from __future__ import annotations
@@ -64,8 +68,41 @@ def _excess(delta0, eta, f0, psi, below, j, p, law):
     return _law(d, p, law) * eta[j] - f0[j]
 
 
+# |u| below this: (1 + u)**p - 1 from its binomial series to u**7, whose
+# remainder (~u**8, < 3e-22 of the force) is below the force's last bit
+SERIES_BELOW = 2e-3
+
+
 @_jit
-def _accelerate(psi, a, e, delta0, eta, f0, inv_m, p, law, n, floor):
+def _power_law(psi, e, delta0, eta, f0, inv_d0, p, inner):
+    """A general p: ``F(delta0 + x) - F(delta0) = F(delta0) ((1 + u)**p - 1)``
+    with ``u = x / delta0``, from the binomial series where ``|u| <
+    SERIES_BELOW`` (vectorised, and free of the cancellation of the difference
+    of two powers), from ``pow`` elsewhere (a second pass, over the few
+    contacts the series does not reach)."""
+    lo, hi = inner, -1          # the span of the contacts the series does not reach
+    for j in range(inner):
+        x = psi[j] - psi[j + 1]
+        u = x * inv_d0[j]
+        c = (p - 6.0) / 7.0 * u
+        c = (p - 5.0) / 6.0 * u * (1.0 + c)
+        c = (p - 4.0) / 5.0 * u * (1.0 + c)
+        c = (p - 3.0) / 4.0 * u * (1.0 + c)
+        c = (p - 2.0) / 3.0 * u * (1.0 + c)
+        c = (p - 1.0) / 2.0 * u * (1.0 + c)
+        e[j] = f0[j] * (p * u * (1.0 + c))
+        near = abs(u) < SERIES_BELOW
+        lo = lo if near else min(lo, j)
+        hi = hi if near else max(hi, j)
+    for j in range(lo, hi + 1):     # one at a time: pow only where it is needed
+        u = (psi[j] - psi[j + 1]) * inv_d0[j]
+        if not (abs(u) < SERIES_BELOW):
+            d = max(delta0[j] + (psi[j] - psi[j + 1]), 0.0)
+            e[j] = (d ** p) * eta[j] - f0[j]
+
+
+@_jit
+def _accelerate(psi, a, e, delta0, eta, f0, inv_d0, inv_m, p, law, n, floor):
     """``chain_acceleration`` on one chain (1-D rows): grains ``:n`` computed,
     grain n + 1 held; ``e`` is scratch for the contact forces. Each law has
     its own loop over the contacts with a grain below, so the compiler
@@ -85,9 +122,7 @@ def _accelerate(psi, a, e, delta0, eta, f0, inv_m, p, law, n, floor):
             d = max(delta0[j] + (psi[j] - psi[j + 1]), 0.0)
             e[j] = d * eta[j] - f0[j]
     else:
-        for j in range(inner):
-            d = max(delta0[j] + (psi[j] - psi[j + 1]), 0.0)
-            e[j] = (d ** p) * eta[j] - f0[j]
+        _power_law(psi, e, delta0, eta, f0, inv_d0, p, inner)
     if n >= full and floor:          # the last grain on the floor
         e[full - 1] = _excess(delta0, eta, f0, psi, 0.0, full - 1, p, law)
     a[0] = -e[0] * inv_m[0] if (inner > 0 or floor) else 0.0
@@ -99,18 +134,18 @@ def _accelerate(psi, a, e, delta0, eta, f0, inv_m, p, law, n, floor):
 
 
 @_jit
-def _verlet_substep(psi, v, a, e, delta0, eta, f0, inv_m, p, law, dt, n, floor):
+def _verlet_substep(psi, v, a, e, delta0, eta, f0, inv_d0, inv_m, p, law, dt, n, floor):
     half = 0.5 * dt
     for i in range(n):
         v[i] += half * a[i]
         psi[i] += dt * v[i]
-    _accelerate(psi, a, e, delta0, eta, f0, inv_m, p, law, n, floor)
+    _accelerate(psi, a, e, delta0, eta, f0, inv_d0, inv_m, p, law, n, floor)
     for i in range(n):
         v[i] += half * a[i]
 
 
 @_jit
-def verlet(psi, v, a, e, delta0, eta, f0, inv_m, p, law, dts, steps, n, floor):
+def verlet(psi, v, a, e, delta0, eta, f0, inv_d0, inv_m, p, law, dts, steps, n, floor):
     """``steps`` steps on grains ``:n`` of every row of ``psi``, ``v``, ``a``
     (B, N), in place: one velocity-Verlet substep of each ``dts[k]`` per step
     (``[dt]``: Verlet; ``[w1 dt, w0 dt, w1 dt]``: Yoshida-4)."""
@@ -118,12 +153,13 @@ def verlet(psi, v, a, e, delta0, eta, f0, inv_m, p, law, dts, steps, n, floor):
         x, u, f, scratch = psi[b], v[b], a[b], e[b]
         for _ in range(steps):
             for dt in dts:
-                _verlet_substep(x, u, f, scratch, delta0, eta, f0, inv_m, p, law, dt, n, floor)
+                _verlet_substep(x, u, f, scratch, delta0, eta, f0, inv_d0, inv_m, p, law, dt, n,
+                                floor)
 
 
 @_jit
-def gear3(psi, v, a, e, r1, r2, r3, corrector, delta0, eta, f0, inv_m, p, law, dt, steps,
-          n, floor):
+def gear3(psi, v, a, e, r1, r2, r3, corrector, delta0, eta, f0, inv_d0, inv_m, p, law, dt,
+          steps, n, floor):
     """``steps`` steps of ``reference.Gear3`` on grains ``:n`` of every row."""
     c0, c1, c2, c3 = corrector[0], corrector[1], corrector[2], corrector[3]
     scale = 0.5 * dt * dt
@@ -134,7 +170,7 @@ def gear3(psi, v, a, e, r1, r2, r3, corrector, delta0, eta, f0, inv_m, p, law, d
                 x[i] += (s1[i] + s2[i]) + s3[i]
                 s1[i] += 2.0 * s2[i] + 3.0 * s3[i]
                 s2[i] += 3.0 * s3[i]
-            _accelerate(x, f, e[b], delta0, eta, f0, inv_m, p, law, n, floor)
+            _accelerate(x, f, e[b], delta0, eta, f0, inv_d0, inv_m, p, law, n, floor)
             for i in range(n):
                 corr = f[i] * scale - s2[i]
                 x[i] += c0 * corr
@@ -157,7 +193,7 @@ def warm_up() -> float:
     one = np.ones(2)
     for law, p in ((LAW_POWER, 1.2), (LAW_THREE_HALVES, 1.5), (LAW_SQUARE, 2.0), (LAW_LINEAR, 1.0)):
         rows = [np.zeros((1, 2)) for _ in range(7)]
-        verlet(*rows[:4], one, one, one, one, p, law, np.array([1e-3]), 1, 2, True)
-        gear3(*rows, np.ones(4), one, one, one, one, p, law, 1e-3, 1, 2, True)
+        verlet(*rows[:4], one, one, one, one, one, p, law, np.array([1e-3]), 1, 2, True)
+        gear3(*rows, np.ones(4), one, one, one, one, one, p, law, 1e-3, 1, 2, True)
     first_call_s = time.perf_counter() - t0
     return first_call_s

@@ -264,8 +264,10 @@ class State:
             delta0 = np.array(st.overlaps, float)
             eta = per(st.eta, len(delta0))
             f0 = contact_excess(delta0, st.eta, first.scene.p).equilibrium
-            self.model = (delta0, eta, f0, per(1.0 / st.mass, grains), float(first.scene.p),
-                          kernels.law_code(first.scene.p))
+            with np.errstate(divide="ignore"):
+                inv_d0 = np.where(delta0 > 0.0, 1.0 / delta0, np.inf)   # an open contact: pow
+            self.model = (delta0, eta, f0, inv_d0, per(1.0 / st.mass, grains),
+                          float(first.scene.p), kernels.law_code(first.scene.p))
             self.scratch = np.empty_like(self.psi)
             self.corrector = np.array(Gear3.CORRECTOR)
             self.dts = np.array([w * dt for w in (_W1, _W0, _W1)] if scheme == "yoshida4" else [dt])
