@@ -200,6 +200,16 @@ def _cluster(args) -> dict | None:
     return spec
 
 
+def _where(args) -> None:
+    """Check where a sweep-backed job's scenes run (``--jobs``, ``--scheduler``,
+    ``--cluster``); the batch cluster's spec goes to ``args.cluster_spec``."""
+    _whole("jobs", args.jobs)
+    if args.scheduler is not None and args.jobs is not None:
+        raise InputError("jobs", args.jobs, "sizes the local cluster; a scheduler has its own "
+                                            "workers")
+    args.cluster_spec = _cluster(args)
+
+
 def _dry_run(spec: dict) -> int:
     from .jobs import cluster
     settings = {k: v for k, v in spec.items() if k not in ("kind", "jobs")}
@@ -345,11 +355,7 @@ def _sweep_options(p):
 
 def _sweep_prepare(args):
     from .jobs import sweep
-    _whole("jobs", args.jobs)
-    if args.scheduler is not None and args.jobs is not None:
-        raise InputError("jobs", args.jobs, "sizes the local cluster; a scheduler has its own "
-                                            "workers")
-    args.cluster_spec = _cluster(args)
+    _where(args)
     scenes = sweep_from_args(args)
     if args.dry_run:
         return scenes, None
@@ -399,27 +405,30 @@ def _reproduce_options(p):
                         "decks are written only for the default")
 
 
+def _chain_length(args, scenes, what: str) -> None:
+    """Refuse ``--grains`` if it is no chain length or some of ``scenes()`` (the
+    job's scenes with that length) cannot take it."""
+    if args.grains is None:
+        return
+    Scene(grains=args.grains)   # refused here if it is no chain length
+    try:
+        for s in scenes():
+            prepared(s)
+    except InputError as exc:
+        raise InputError("grains", args.grains, f"a scene of {what} refuses it ({exc})") from None
+
+
 def _reproduce_prepare(args):
     """Refuse what would stop ``reproduce`` part-way: a chain length that some
     scene of the plan cannot take, a deck folder that cannot be replaced."""
     from . import store
     from .jobs import paper, sweep
-    _whole("jobs", args.jobs)
-    if args.scheduler is not None and args.jobs is not None:
-        raise InputError("jobs", args.jobs, "sizes the local cluster; a scheduler has its own "
-                                            "workers")
-    args.cluster_spec = _cluster(args)
+    _where(args)
     if args.dry_run:
         return None
     args.out = args.out or ("results/paper-quick" if args.quick else "results/paper")
-    if args.grains is not None:
-        Scene(grains=args.grains)   # refused here if it is no chain length
-        try:
-            for s in paper.figures_for(args.quick, args.grains).scenes():
-                prepared(s)
-        except InputError as exc:
-            raise InputError("grains", args.grains,
-                             f"a scene of the paper's plan refuses it ({exc})") from None
+    _chain_length(args, lambda: paper.figures_for(args.quick, args.grains).scenes(),
+                  "the paper's plan")
     if not args.quick and paper.figures_for(False, args.grains) == paper.FULL:
         for name in paper.CANONICAL_DECKS:
             try:
@@ -443,6 +452,45 @@ def _reproduce(args, out) -> int:
     return _sweep_like(job, out, lambda res: (
         res["failures"], f"{out / 'README.md'}  ({res['scenes']} scenes: {res['computed']} computed, "
         f"{res['cached']} reused, {res['failed']} failed; {res['wall_s'] / 60:.1f} min)"))
+
+
+def _asymptotics_options(p):
+    p.add_argument("--quick", action="store_true",
+                   help="the same study on 2000-grain chains (under a minute), for tests")
+    p.add_argument("--out", default="results/asymptotics",
+                   help="output folder (default results/asymptotics)")
+    p.add_argument("--grains", type=_number, default=None,
+                   help="length of the long chains (default 100000, or 2000 with --quick)")
+
+
+def _asymptotics_prepare(args):
+    """Refuse what would stop the study part-way: a chain length some of its
+    scenes cannot take, a folder it may not write into."""
+    from .jobs import asymptotics
+    _where(args)
+    if args.dry_run:
+        return None
+    _whole("grains", args.grains, 100)
+    _chain_length(args, lambda: asymptotics.study_for(args.quick, args.grains).scenes(),
+                  "the study")
+    return _out(args, index=asymptotics.INDEX)
+
+
+def _asymptotics(args, out) -> int:
+    from .jobs import asymptotics
+    if args.dry_run:
+        return _dry_run(args.cluster_spec)
+
+    def job():
+        return asymptotics.run(out, quick=args.quick, grains=args.grains, jobs=args.jobs,
+                               quiet=args.quiet, scheduler=args.scheduler,
+                               cluster=args.cluster_spec)
+
+    return _sweep_like(job, out, lambda res: (
+        [{"key": e["key"], "error": e.get("message"), "status": e["status"]}
+         for e in res["failures"]],
+        f"{out / 'README.md'}  ({res['scenes']} scenes: {res['computed']} computed, "
+        f"{res['cached']} reused, {len(res['failures'])} failed; {res['wall_s'] / 60:.1f} min)"))
 
 
 def _published(job, out):
@@ -574,6 +622,13 @@ COMMANDS = {
                          "write figures, tables and a README comparing with the paper and the "
                          "theory.", ("jobs", "quiet"), _reproduce_options, _reproduce_prepare,
                          _reproduce),
+    "asymptotics": Command("local exponents down chains of 1e5 grains, beyond the paper",
+                           "Run long chains (the reference, LAMMPS alongside on shorter ones) for "
+                           "p = 1.2, 1.5, 2 at v_i = 1e-3 and 1e-5 (reusing stored scenes) and "
+                           "write the local exponents against depth, the leading front's test, "
+                           "the displacement peak's definitions and the fit ranges that "
+                           "reproduce the paper, with a README.", ("jobs", "quiet"),
+                           _asymptotics_options, _asymptotics_prepare, _asymptotics),
     "bench": Command("work-precision benchmark: run time against error",
                      "Solve each benchmark scene to convergence, then time every configuration "
                      "(tables, lepton, step, dump interval, in-house schemes) against its error; "
