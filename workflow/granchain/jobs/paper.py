@@ -21,7 +21,7 @@ import numpy as np
 
 from . import sweep
 from .. import plots, record, store
-from ..analysis import crossover, fits, observables
+from ..analysis import crossover, fits, local, observables
 from ..engines import deck
 from ..model import theory
 from ..model.plan import plan as make_plan
@@ -104,6 +104,19 @@ class Stored:
         return {c: np.array([float(r[c]) if r[c] else np.nan for r in rows])
                 for c in observables.COLUMNS}
 
+    def drifts(self) -> dict[str, float]:
+        """Each quantity's drift over its fit range: the spread of its local
+        exponent there (``analysis.local.drift``; widths as interpolated to the
+        probes), NaN where it was not fitted."""
+        pk = self.peaks()
+        series = {"velocity": pk["v_peak"], "displacement": pk["a_peak"], "speed": pk["speed"],
+                  "width": pk["width"], "rise_time": pk["rise_time"]}
+        out = {}
+        for q in QUANTITIES:
+            rng = (self.exponents.get(q) or {}).get("fit_range")
+            out[q] = math.nan if not rng else local.drift(pk["depth"], series[q], *rng)["drift"]
+        return out
+
     def snapshots(self):
         with np.load(self.folder / "snapshots.npz") as z:
             return z["time"], z["velocity"]
@@ -132,10 +145,12 @@ def exponent_rows(stored: dict[str, Stored]) -> list[dict]:
     for st in sorted(stored.values(), key=lambda x: (x.scene.p, x.scene.v_impulse, x.scene.grains)):
         th = theory.weak_exponents(st.scene.p)
         row = {"p": st.scene.p, "v_impulse": st.scene.v_impulse, "grains": st.scene.grains}
+        drifts = st.drifts()
         for q in QUANTITIES:
             f = st.exponents.get(q) or {}
             for suffix, name in (("", "exponent"), ("_stderr", "stderr"), ("_systematic", "systematic")):
                 row[q + suffix] = math.nan if f.get(name) is None else f[name]
+            row[f"{q}_drift"] = drifts[q]
             row[f"{q}_theory_weak"] = th[q]
         rows.append(row)
     return rows
@@ -307,12 +322,19 @@ def fig_crossover(plan, rows, scaling, path):
 
 # -- the README -----------------------------------------------------------------
 
-def _fmt(f: dict | None, digits=4) -> str:
+def _fmt(f: dict | None, digits=4, drift: float | None = None) -> str:
     if not np.isfinite(_val(f)):
         return "n/a"
     stat, sys = (f.get(k) for k in ("stderr", "systematic"))
-    return (f"{f['exponent']:+.{digits}f} ± {'n/a' if stat is None else f'{stat:.{digits}f}'} "
-            f"(sys {'n/a' if sys is None else f'{sys:.{digits}f}'})")
+    text = (f"{f['exponent']:+.{digits}f} ± {'n/a' if stat is None else f'{stat:.{digits}f}'} "
+            f"(sys {'n/a' if sys is None else f'{sys:.{digits}f}'}")
+    if drift is not None:
+        text += f", drift {drift:.{digits}f}" if np.isfinite(drift) else ", drift n/a"
+    return text + ")"
+
+
+def _drifts(st) -> dict:
+    return st.drifts() if st is not None else {q: None for q in QUANTITIES}
 
 
 def readme(plan: Figures, stored, rows, scaling, fitted2, facts: dict) -> str:
@@ -328,20 +350,26 @@ def readme(plan: Figures, stored, rows, scaling, fitted2, facts: dict) -> str:
         f"computing every scene took {facts['scene_s'] / 60:.1f} worker-minutes.",
         "Each scene: LAMMPS, cross-checked against the in-house integrator; exponents fitted "
         "over depth/24 to the deepest measured grain (definitions: docs/model.md).",
-        "Errors: ± the fit's standard error, (sys) the change when the fit range moves by x1.5.",
+        "Errors: ± the fit's standard error, (sys) the change when the fit range moves by x1.5, "
+        "(drift) the spread of the local exponent d ln y / d ln h over the fit range, each local "
+        "slope fitted over x1.5 either side (analysis/local.py): how far the data are from one "
+        "power law there.",
         "",
         "## p = 3/2, v_i = 1e-3: the paper, the theory, and this work",
         "",
-        "| quantity | paper | theory (weak) | this work | this work - theory |",
-        "|---|---|---|---|---|",
+        "| quantity | paper | theory (weak) | this work | drift over the fit range | this work - theory |",
+        "|---|---|---|---|---|---|",
     ]
     eqs = {"velocity": "22", "displacement": "18", "speed": "11", "rise_time": "24", "width": "25"}
+    weak_drift = _drifts(weak)
     for q in QUANTITIES:
         paper = PAPER.get(q)
         f = weak.exponents.get(q) if weak else None
         diff = f"{f['exponent'] - th15[q]:+.4f}" if f else "n/a"
+        d = weak_drift[q]
         lines.append(f"| {q} | {f'{paper[0]:+.4f} ± {paper[1]:.4f}' if paper else '—'} | "
-                     f"{th15[q]:+.4f} (Eq. {eqs[q]}) | {_fmt(f)} | {diff} |")
+                     f"{th15[q]:+.4f} (Eq. {eqs[q]}) | {_fmt(f)} | "
+                     f"{'n/a' if d is None or not np.isfinite(d) else f'{d:.4f}'} | {diff} |")
     if fitted2:
         lines += ["", "Second-leading peaks (Fig. 2b, 2d): velocity "
                   f"{_fmt(fitted2.get('v_peak2'))}, displacement {_fmt(fitted2.get('a_peak2'))}."]
@@ -351,9 +379,12 @@ def readme(plan: Figures, stored, rows, scaling, fitted2, facts: dict) -> str:
         st = _get(stored, s)
         th = theory.weak_exponents(s.p)
         e = st.exponents if st else {}
-        lines.append(f"| {s.p:g} | {_fmt(e.get('velocity'))} | {th['velocity']:+.4f} | "
-                     f"{_fmt(e.get('displacement'))} | {th['displacement']:+.4f} | "
-                     f"{_fmt(e.get('speed'))} | {th['speed']:+.4f} |")
+        dr = _drifts(st)
+        lines.append(f"| {s.p:g} | {_fmt(e.get('velocity'), drift=dr['velocity'])} | "
+                     f"{th['velocity']:+.4f} | "
+                     f"{_fmt(e.get('displacement'), drift=dr['displacement'])} | "
+                     f"{th['displacement']:+.4f} | "
+                     f"{_fmt(e.get('speed'), drift=dr['speed'])} | {th['speed']:+.4f} |")
     lines += ["", "## Exponents against the impulse (Fig. 3)", "",
               "| v_i | " + " | ".join(f"velocity, p = {p:g} | speed, p = {p:g}" for p in plan.fig3_p) + " |",
               "|---|" + "---|---|" * len(plan.fig3_p)]
@@ -484,7 +515,8 @@ def reproduce(out, quick: bool = False, jobs: int | None = None, decks: Path | N
     scaling = scaling_fits(cross)
 
     columns = ["p", "v_impulse", "grains"] + [f"{q}{suffix}" for q in QUANTITIES
-                                              for suffix in ("", "_stderr", "_systematic", "_theory_weak")]
+                                              for suffix in ("", "_stderr", "_systematic", "_drift",
+                                                             "_theory_weak")]
     store.write_csv(out / "exponents.csv", rows, columns)
     store.write_atomic(out / "exponents.json", store.json_text({"paper": PAPER, "scenes": rows}))
     cross_table = [{k: r[k] for k in ("p", "v_impulse", "crossover_depth", "predicted_scale")}
