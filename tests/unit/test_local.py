@@ -196,3 +196,51 @@ def test_unreached_probe_is_empty():
     quiet = np.zeros((50, 2))
     out = definitions.measure(quiet, quiet, quiet, 1e-3)
     assert all(np.isnan(out[k]).all() for k in definitions.NAMES)
+
+
+# -- deep limits ---------------------------------------------------------------------
+
+def test_deep_limit_recovers_a_planted_approach():
+    d = np.geomspace(30, 3e4, 50)
+    got = local.deep_limit(d, -0.1 + 0.05 * (d / 1e3) ** -0.4)
+    # an exact model: the fit is limited by its convergence tolerance only
+    assert got["limit"] == pytest.approx(-0.1, abs=1e-6)
+    assert got["lam"] == pytest.approx(0.4, abs=1e-4)
+    assert got["systematic"] < 1e-6 and got["points"] > 20
+
+
+def test_deep_limit_refuses_what_does_not_decay():
+    d = np.geomspace(30, 3e4, 50)
+    got = local.deep_limit(d, np.full(len(d), -0.25) + 1e-5 * np.sin(d))
+    # no decay to fit: no limit rather than an arbitrary one (or, if the fit settles,
+    # the constant itself)
+    assert math.isnan(got["limit"]) or got["limit"] == pytest.approx(-0.25, abs=1e-4)
+    assert math.isnan(local.deep_limit(d[:3], d[:3])["limit"])     # too few points
+
+
+# -- the study's plans ------------------------------------------------------------
+
+def test_crossings_interpolate_in_log_depth():
+    from granchain.jobs.asymptotics import crossings
+    got = crossings(np.array([1.0, 10.0, 100.0]), np.array([0.0, 1.0, 0.0]), 0.5)
+    assert got == pytest.approx([math.sqrt(10.0), math.sqrt(1000.0)])
+    assert crossings(np.array([1.0, 10.0]), np.array([0.0, 0.1]), 0.5) == []
+
+
+def test_study_probes_cover_every_decade():
+    from granchain.jobs import asymptotics
+    scene = Scene(grains=20_000, engine="reference")
+    pl, own = asymptotics.scene_plan(scene, 16), plan(scene)
+    probes = pl.schedule.probe_grains
+    depth = own.schedule.measured_depth
+    assert probes[0] == 1 and probes[-1] == depth and np.all(np.diff(probes) > 0)
+    for lo in (1, 10, 100, 1000):      # 16 per decade; rounding to grains merges some of 1-9
+        inside = ((probes >= lo) & (probes < 10 * lo)).sum()
+        assert inside >= (8 if lo == 1 else 15)
+    # the plan's own probes leave the first decades nearly empty
+    assert ((own.schedule.probe_grains >= 10) & (own.schedule.probe_grains < 100)).sum() < 5
+    snaps = pl.schedule.snapshot_steps
+    assert snaps.min() >= 1 and snaps.max() <= pl.steps and len(snaps) > 40
+    # everything else of the plan stays as the scene's plan has it
+    assert pl.steps == own.steps and pl.dt == own.dt and pl.statics == own.statics
+    assert asymptotics.key(pl) != asymptotics.key(asymptotics.scene_plan(scene, 12))

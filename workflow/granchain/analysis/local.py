@@ -94,3 +94,55 @@ def drift(h, y, lo: float, hi: float, window: float = WINDOW) -> dict:
             "points": int(len(a)), "stderr_max": float(np.nanmax(e)) if np.isfinite(e).any()
             else math.nan}
 
+
+
+EXTRAPOLATE_DECADES = 1.5   # the deepest part of the data the deep limit is fitted to
+
+
+def deep_limit(depth, alpha, decades: float = EXTRAPOLATE_DECADES) -> dict:
+    """The local exponent's limit, from ``alpha(h) = alpha_inf + B h**-lam`` fitted by
+    least squares to the estimates within ``decades`` of the deepest one.
+
+    Returns ``limit``, its standard error ``stderr`` (from the fit's covariance,
+    the residuals setting the scale: neighbouring estimates share data, so it is
+    a lower bound), ``systematic`` (the largest change of the limit when the
+    span fitted is a third of a decade shorter or longer), ``lam``, ``points``
+    and ``from_depth``; NaN where the fit does not converge or finds no decay
+    (``lam`` outside 0.05-3, a power so slow or so fast that the data cannot
+    tell it from a constant).
+    """
+    main = _deep_fit(depth, alpha, decades)
+    others = [_deep_fit(depth, alpha, decades + dx)["limit"] for dx in (-1 / 3, 1 / 3)]
+    shifts = [abs(x - main["limit"]) for x in others if np.isfinite(x)]
+    main["systematic"] = max(shifts) if shifts and np.isfinite(main["limit"]) else math.nan
+    return main
+
+
+def _deep_fit(depth, alpha, decades: float) -> dict:
+    from scipy import optimize
+    d, a = np.asarray(depth, float), np.asarray(alpha, float)
+    ok = np.isfinite(d) & np.isfinite(a) & (d > 0)
+    d, a = d[ok], a[ok]
+    empty = {"limit": math.nan, "stderr": math.nan, "lam": math.nan, "points": 0,
+             "from_depth": math.nan}
+    if len(d) == 0:
+        return empty
+    lo = d.max() / 10 ** decades
+    m = d >= lo
+    d, a = d[m], a[m]
+    if len(d) < 5:
+        return {**empty, "points": int(len(d))}
+    x = d / d.max()
+
+    def model(x, limit, b, lam):
+        return limit + b * x ** -lam
+
+    try:
+        p0 = (a[-1], a[0] - a[-1], 0.5)
+        (limit, b, lam), cov = optimize.curve_fit(model, x, a, p0=p0, maxfev=20000)
+    except (RuntimeError, ValueError, optimize.OptimizeWarning):
+        return {**empty, "points": int(len(d)), "from_depth": float(lo)}
+    if not (0.05 <= lam <= 3.0) or not np.all(np.isfinite(cov)):
+        return {**empty, "points": int(len(d)), "from_depth": float(lo), "lam": float(lam)}
+    return {"limit": float(limit), "stderr": float(math.sqrt(cov[0, 0])), "lam": float(lam),
+            "points": int(len(d)), "from_depth": float(lo)}

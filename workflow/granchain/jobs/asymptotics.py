@@ -480,6 +480,51 @@ THEORIES = {"saddle_theory": "Sec. III", "front_theory": "the Airy front",
             "front_source_theory": "the Airy front with the continuum's source"}
 
 
+def limit_rows(chains: dict) -> list[dict]:
+    """Every long chain's local exponents extrapolated to infinite depth
+    (``local.deep_limit``), beside Sec. III and the Airy front's two deep limits."""
+    rows = []
+    for (engine, p, v, n), ch in sorted(chains.items()):
+        if engine != "reference":
+            continue
+        flat = theory.front_exponents(p)
+        source = theory.front_exponents(p, theory.continuum_source_power(p))
+        for q in QUANTITIES:
+            d, a, e = local.local_exponents(*ch.series(q))
+            if not len(a):
+                continue
+            lim = local.deep_limit(d, a)
+            rows.append({"p": p, "v_impulse": v, "quantity": q, "deepest_depth": float(d[-1]),
+                         "deepest": float(a[-1]), **lim,
+                         "saddle_theory": theory.weak_exponents(p)[q], "front_flat": flat[q],
+                         "front_source": source[q]})
+    return rows
+
+
+LIMIT_COLUMNS = ["p", "v_impulse", "quantity", "deepest_depth", "deepest", "limit", "stderr",
+                 "systematic", "lam", "points", "from_depth", "saddle_theory", "front_flat",
+                 "front_source"]
+
+
+def limit_statements(rows: list[dict], study: Study) -> list[str]:
+    out = []
+    for r in rows:
+        if r["v_impulse"] != max(study.impulses) or not np.isfinite(r["limit"]):
+            continue
+        err = (r["stderr"] or 0.0) + (r["systematic"] if np.isfinite(r["systematic"]) else 0.0)
+        near = [name for key, name in (("saddle_theory", "Sec. III"),
+                                       ("front_source", "the Airy front with the continuum's source"))
+                if abs(r["limit"] - r[key]) <= 2 * err]
+        gaps = {name: r["limit"] - r[key] for key, name in (
+            ("saddle_theory", "Sec. III"), ("front_source", "the continuum's source"))}
+        out.append(f"- p = {r['p']:g}, {r['quantity']}: limit {r['limit']:+.4f} ± {err:.4f} "
+                   f"(h^-{r['lam']:.2f} approach, fitted from h = {r['from_depth']:.0f}); "
+                   + ", ".join(f"{g:+.4f} from {k}" for k, g in gaps.items()) + "; "
+                   + (f"within 2 errors of {' and '.join(near)}." if near
+                      else "within 2 errors of neither."))
+    return out
+
+
 def nonlinear_rows(chains: dict, study: Study) -> list[dict]:
     """Local exponents at the strong (1e-3) against the weak (1e-5) impulse."""
     rows = []
@@ -655,7 +700,11 @@ def lammps_rows(chains: dict, study: Study) -> list[dict]:
 
 # -- figures ------------------------------------------------------------------------
 
+FIGURE_FRONT_FROM = 10.0    # the front's curves are drawn from this depth
+
+
 def fig_local(chains: dict, study: Study, path: Path):
+    from matplotlib.ticker import NullFormatter
     axes = plots.grid(2, 3, size=(5.0, 3.6))
     colors = {p: f"C{i}" for i, p in enumerate(study.ps)}
     for ax, q in zip(axes, QUANTITIES):
@@ -671,10 +720,12 @@ def fig_local(chains: dict, study: Study, path: Path):
             if strong:
                 ax.fill_between(d, a - e, a + e, color=colors[p], alpha=0.2, lw=0)
                 ax.axhline(theory.weak_exponents(p)[q], color=colors[p], ls=":", lw=0.9)
-                ax.plot(d, front_local(ch.scene, d, q), "-.", color=colors[p], lw=0.7)
-                ax.plot(d, front_local(ch.scene, d, q, continuum_source=True),
+                deep = d[d >= FIGURE_FRONT_FROM]   # shallower the front is no description
+                ax.plot(deep, front_local(ch.scene, deep, q), "-.", color=colors[p], lw=0.7)
+                ax.plot(deep, front_local(ch.scene, deep, q, continuum_source=True),
                         ls=(0, (4, 1, 1, 1, 1, 1)), color=colors[p], lw=0.6)
         ax.set_xscale("log")
+        ax.xaxis.set_minor_formatter(NullFormatter())
         ax.set_xlabel("depth h (grains)")
         ax.set_ylabel(f"local exponent of {q}")
         ax.set_title(f"{q}: dotted Sec. III, dash-dot Airy front,\n"
@@ -851,6 +902,29 @@ def readme(study: Study, chains: dict, facts: dict) -> str:
                      f"{_num(r['local_exponent'] - r['front_source_theory'])} |")
     lines += [""] + facts["local_statements"]
 
+    lim = facts["limit_rows"]
+    if lim:
+        lines += ["", "## Deep limits", "",
+                  "Each local exponent extrapolated to infinite depth: alpha(h) = alpha_inf + "
+                  f"B h^-lam fitted to the estimates within {local.EXTRAPOLATE_DECADES:g} decades "
+                  "of the deepest (`limits.csv`; error: the fit's standard error plus the change "
+                  "when that span is a third of a decade shorter or longer). Sec. III's "
+                  "exponents are the Airy front's limits for a flat source; the continuum's "
+                  "source V ~ omega^sigma, sigma = 1/2 - 1/(p+1), moves velocity and "
+                  "displacement by -sigma (1 - 3 beta/2)/3.", "",
+                  "| p | quantity | deepest local (h) | limit | lam | Sec. III | Airy, continuum source |",
+                  "|---|---|---|---|---|---|---|"]
+        for r in lim:
+            if r["v_impulse"] != strong:
+                continue
+            err = (r["stderr"] or 0.0) + (r["systematic"] if np.isfinite(r["systematic"]) else 0.0)
+            lines.append(f"| {r['p']:g} | {r['quantity']} | {r['deepest']:+.4f} "
+                         f"({r['deepest_depth']:.0f}) | "
+                         + (f"{r['limit']:+.4f} ± {err:.4f} | {r['lam']:.2f}"
+                            if np.isfinite(r["limit"]) else "no decay found | n/a")
+                         + f" | {r['saddle_theory']:+.4f} | {r['front_source']:+.4f} |")
+        lines += [""] + facts["limit_statements"]
+
     nl = nonlinear_rows(chains, study)
     if nl:
         lines += ["", f"## What belongs to the nonlinearity: v_i = {strong:g} against {weak:g}", "",
@@ -926,6 +1000,10 @@ def readme(study: Study, chains: dict, facts: dict) -> str:
     else:
         lines.append("No p = 3/2 long chain is stored: no fit-range study.")
 
+    if facts["paper_statements"]:
+        lines += ["", "## What it means for the paper's exponents", "",
+                  f"p = 3/2, v_i = {strong:g}, this study's long chain:", ""] + facts["paper_statements"]
+
     lr = facts["lammps_rows"]
     lines += ["", "## LAMMPS alongside", ""]
     if lr:
@@ -956,6 +1034,7 @@ def readme(study: Study, chains: dict, facts: dict) -> str:
               "- `local_exponents.csv`: p, v_impulse, quantity, depth (grains), local_exponent, stderr.",
               "- `local_exponents.png`: local exponents against depth, with Sec. III and the Airy front.",
               "- `front.csv` / `front.png`: the Airy front's numbers against the data.",
+              "- `limits.csv`: each local exponent extrapolated to infinite depth.",
               "- `definitions.csv` / `displacement_definitions.png`: the displacement peak by definition.",
               "- `fit_ranges.csv` / `fit_ranges.png`: every fit range against the paper's numbers.",
               "- `lammps.csv`: LAMMPS's scenes, cross-checks and exponents.",
@@ -1030,6 +1109,47 @@ def definition_statements(rows: list[dict]) -> list[str]:
                    f"{b - target:+.4f} from the paper ({'reproduces' if ok else 'does not reproduce'} "
                    f"it within {MATCH_SIGMAS:g} errors), {b - eq18:+.4f} from Eq. 18; deeper "
                    f"({r['deep_range']}) {_num(r['deep_range_exponent'])}.")
+    return out
+
+
+CROSSINGS_FROM = 10.0   # past the impulse's own transient (the fits' shallowest start)
+
+
+def crossings(depth, alpha, value: float) -> list[float]:
+    """Depths where the local exponent passes ``value`` (interpolated in ln h)."""
+    out = []
+    for k in range(len(alpha) - 1):
+        a0, a1 = alpha[k] - value, alpha[k + 1] - value
+        if a0 == 0.0:
+            out.append(float(depth[k]))
+        elif a0 * a1 < 0.0:
+            x0, x1 = math.log(depth[k]), math.log(depth[k + 1])
+            out.append(float(math.exp(x0 + a0 / (a0 - a1) * (x1 - x0))))
+    return out
+
+
+def paper_statements(ch: Chain | None) -> list[str]:
+    """Where on the p = 3/2, v_i = 1e-3 chain each of the paper's numbers is the local
+    exponent, and what the local exponent does over results/paper's fit range."""
+    if ch is None:
+        return []
+    lo, hi = paper_range()
+    out = []
+    for q in ("velocity", "displacement", "width", "rise_time"):
+        d, a, e = local.local_exponents(*ch.series(q))
+        if len(a) < 2:
+            continue
+        past = d >= CROSSINGS_FROM
+        at = crossings(d[past], a[past], PAPER[q][0])
+        m = (d >= lo) & (d <= hi)
+        where = (", ".join(f"{x:.0f}" for x in at) if at else
+                 f"nowhere from {CROSSINGS_FROM:g} to {d[-1]:.0f}")
+        text = (f"- {q}: the paper's {PAPER[q][0]:+.4f} is the local exponent at h = {where}")
+        if m.any():
+            text += (f"; over results/paper's range {lo:.0f}-{hi:.0f} the local exponent goes from "
+                     f"{a[m][0]:+.4f} to {a[m][-1]:+.4f}")
+        text += f"; deepest, {a[-1]:+.4f} ± {e[-1]:.4f} at h = {d[-1]:.0f}."
+        out.append(text)
     return out
 
 
@@ -1135,6 +1255,8 @@ def run(out, quick: bool = False, grains: int | None = None, jobs: int | None = 
     store.write_csv(out / "fit_ranges.csv", ranges, FIT_RANGE_COLUMNS)
     deepest = float(np.nanmax(weak15.peaks["depth"])) if weak15 is not None else math.nan
     fit_info = fit_range_summary(ranges, deepest)
+    limits = limit_rows(chains)
+    store.write_csv(out / "limits.csv", limits, LIMIT_COLUMNS)
     lr = lammps_rows(chains, study)
     store.write_csv(out / "lammps.csv", lr, ["p", "v_impulse", "grains", "status",
                                              "max_rel_velocity_diff", "tolerance", "fit_lo",
@@ -1155,11 +1277,12 @@ def run(out, quick: bool = False, grains: int | None = None, jobs: int | None = 
              "front_rows": fr, "front_statements": front_statements(fr, study),
              "definition_rows": defs, "definition_statements": definition_statements(defs),
              "fit_ranges": fit_info, "offsets": offset_rows(weak15) if weak15 is not None else [],
-             "lammps_rows": lr, "precision": precision}
+             "lammps_rows": lr, "precision": precision, "paper_statements": paper_statements(weak15),
+             "limit_rows": limits, "limit_statements": limit_statements(limits, study)}
     facts["wall_s"] = time.perf_counter() - t0
     summary = {"study": dataclasses.asdict(study), "paper_range": list(paper_range()),
                "wall_s": facts["wall_s"], "estimate": est, "fit_ranges": fit_info,
-               "local": table, "nonlinear": nonlinear_rows(chains, study),
+               "local": table, "nonlinear": nonlinear_rows(chains, study), "limits": limits,
                "scenes": entries, "airy": theory.airy_shape()}
     store.write_json(out / "summary.json", summary)
     store.write_atomic(out / "README.md", readme(study, chains, facts))
