@@ -456,11 +456,12 @@ def _reproduce(args, out) -> int:
 
 def _asymptotics_options(p):
     p.add_argument("--quick", action="store_true",
-                   help="the same study on 2000-grain chains (under a minute), for tests")
+                   help="the same study on 1200-grain chains (under a minute on two free cores), "
+                        "for tests")
     p.add_argument("--out", default="results/asymptotics",
                    help="output folder (default results/asymptotics)")
     p.add_argument("--grains", type=_number, default=None,
-                   help="length of the long chains (default 100000, or 2000 with --quick)")
+                   help="length of the long chains (default 100000, or 1200 with --quick)")
 
 
 def _asymptotics_prepare(args):
