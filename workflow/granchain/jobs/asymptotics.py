@@ -690,7 +690,8 @@ def lammps_rows(chains: dict, study: Study) -> list[dict]:
         top = min(hi, depth)
         row = {"p": p, "v_impulse": v, "grains": n, "status": ch.record.status,
                "max_rel_velocity_diff": cc.get("max_rel_velocity_diff"),
-               "tolerance": cc.get("tolerance"), "fit_lo": lo, "fit_hi": top}
+               "tolerance": cc.get("tolerance"), "resolution": cc.get("resolution"),
+               "fit_lo": lo, "fit_hi": top}
         for q in ("velocity", "displacement"):
             row[f"{q}_lammps"] = _fit_or_nan(*ch.series(q), lo, top)[0]
             row[f"{q}_reference"] = _fit_or_nan(*ref.series(q), lo, top)[0] if ref else math.nan
@@ -1007,17 +1008,20 @@ def readme(study: Study, chains: dict, facts: dict) -> str:
     lr = facts["lammps_rows"]
     lines += ["", "## LAMMPS alongside", ""]
     if lr:
-        lines += [f"Each LAMMPS scene runs beside the reference on the same probes; exponents over "
-                  f"the paper's range (cut at the chain's deepest grain), LAMMPS's own and the long "
-                  f"reference chain's.", "",
-                  "| p | grains | cross-check | max dv/v | tolerance | velocity, LAMMPS | reference | displacement, LAMMPS | reference |",
-                  "|---|---|---|---|---|---|---|---|---|"]
+        lines += ["Each LAMMPS scene runs beside the reference on the same probes (docs/crosscheck.md: "
+                  "max dv/v is max|v_LAMMPS - v_ref| / max|v_ref| at the worst probe; the verdict "
+                  "allows the tolerance plus LAMMPS's rounding floor; resolution is that floor "
+                  "over the smallest reached probe's peak). Exponents over the paper's range (cut "
+                  "at the chain's deepest grain), LAMMPS's own and the long reference chain's.", "",
+                  "| p | grains | cross-check | max dv/v | tolerance | resolution | velocity, LAMMPS | reference | displacement, LAMMPS | reference |",
+                  "|---|---|---|---|---|---|---|---|---|---|"]
         for r in lr:
             diff = r["max_rel_velocity_diff"]
-            tol = r["tolerance"]
+            tol, res = r["tolerance"], r["resolution"]
             lines.append(f"| {r['p']:g} | {r['grains']} | {r['status']} | "
                          f"{'n/a' if diff is None else format(diff, '.2e')} | "
                          f"{'n/a' if tol is None else format(tol, '.2e')} | "
+                         f"{'n/a' if res is None else format(res, '.2e')} | "
                          f"{_num(r['velocity_lammps'])} | {_num(r['velocity_reference'])} | "
                          f"{_num(r['displacement_lammps'])} | {_num(r['displacement_reference'])} |")
     else:
@@ -1259,7 +1263,8 @@ def run(out, quick: bool = False, grains: int | None = None, jobs: int | None = 
     store.write_csv(out / "limits.csv", limits, LIMIT_COLUMNS)
     lr = lammps_rows(chains, study)
     store.write_csv(out / "lammps.csv", lr, ["p", "v_impulse", "grains", "status",
-                                             "max_rel_velocity_diff", "tolerance", "fit_lo",
+                                             "max_rel_velocity_diff", "tolerance",
+                                             "resolution", "fit_lo",
                                              "fit_hi", "velocity_lammps", "velocity_reference",
                                              "displacement_lammps", "displacement_reference"])
     _atomic_figure(lambda path: fig_local(chains, study, path), out / "local_exponents.png")
