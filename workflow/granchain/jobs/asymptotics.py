@@ -34,7 +34,6 @@ import dataclasses
 import functools
 import hashlib
 import heapq
-import json
 import math
 import os
 import sys
@@ -162,6 +161,8 @@ def stored(folder: Path) -> record.RunRecord | None:
         return None
     if rec.status not in KEPT or not all((folder / f).exists() for f in FILES.values()):
         return None
+    if store.check_manifest(folder) != []:       # no manifest, or files that do not match it
+        return None
     return rec
 
 
@@ -250,15 +251,15 @@ def _entry(folder: Path, source: str) -> dict:
 # -- the time it takes ---------------------------------------------------------------
 
 def cost(scene: Scene, per_decade: int) -> dict:
-    """A scene's work in atom-steps: the windowed reference's, or LAMMPS's whole
-    chain (and the unwindowed reference beside it, in ``run_scene``)."""
-    from ..engines import reference
+    """A scene's work in atom-steps: the windowed reference's alone, or, for a
+    LAMMPS scene, LAMMPS's and the reference's on the deck's window blocks."""
+    from ..model import window
     pl = scene_plan(scene, per_decade)
-    full = pl.grains * pl.steps
     if scene.engine == "lammps":
-        return {"reference": full, "lammps": full}
-    sizes = reference.window_sizes(pl, pl.steps)
-    return {"reference": int(sizes.sum()) * reference.WINDOW_EVERY, "lammps": 0}
+        both = window.atom_steps(window.blocks(pl))
+        return {"reference": both, "lammps": both}
+    return {"reference": window.atom_steps(window.blocks(pl, window.REFERENCE_EVERY)),
+            "lammps": 0}
 
 
 def estimate(study: Study, cores: int = 2) -> dict:
@@ -292,13 +293,19 @@ def run_scenes(study: Study, out: Path, jobs=None, scheduler=None, cluster=None,
     keys = [key(scene_plan(s, study.per_decade)) for s in scenes]
     (out / "scenes").mkdir(parents=True, exist_ok=True)
     entries, todo = {}, []
+    damaged = []
     for s, k in zip(scenes, keys):
-        store.clear_stale(out / "scenes" / k)
+        store.recover(out / "scenes" / k)
         if stored(out / "scenes" / k) is not None:
             entries[k] = _entry(out / "scenes" / k, "cached")
         else:
             todo.append((s, k))
+            if (out / "scenes" / k).exists():
+                damaged.append(k)
     progress = sweep.Progress(len(keys), len(entries), stream=stream, quiet=quiet)
+    for k in damaged:
+        progress.note(f"recomputing scene {k}: its files are incomplete, failed, or do not "
+                      "match its manifest")
     progress.start()
     try:
         if todo:
@@ -1210,12 +1217,13 @@ def fit_range_summary(rows: list[dict], deepest: float) -> dict:
 
 # -- the job ------------------------------------------------------------------------
 
-def lammps_precision(out: Path, quick: bool, progress) -> list[dict] | None:
-    """LAMMPS's precision against chain length (``lammps_precision.csv`` and
-    ``.png`` in ``out``): a hook for ``granchain.jobs.precision.measure(out,
-    quick, progress)``, which this version does not have yet; until then it
-    measures nothing and returns None."""
-    return None
+def lammps_precision(out: Path, quick: bool, progress) -> list[dict]:
+    """LAMMPS's precision against chain length and impulse, against its
+    prediction (``lammps_precision.csv`` and ``.png`` in ``out``; see
+    ``jobs.precision``)."""
+    from . import precision
+    progress("LAMMPS's precision over chain length and impulse")
+    return precision.measure(out, quick=quick, progress=progress)
 
 
 def command_line(quick: bool, grains: int | None) -> str:
