@@ -86,12 +86,39 @@ class Study:
         base = Scene(grains=self.grains, engine="reference")
         return [base.replace(p=p, v_impulse=v) for p in self.ps for v in self.impulses]
 
-    def lammps(self) -> list[Scene]:
+    def lammps_asked(self) -> list[Scene]:
         return [Scene(grains=n, p=p, v_impulse=self.lammps_impulse, engine="lammps")
                 for n in self.lammps_grains if n <= self.grains for p in self.lammps_ps]
 
+    def lammps(self) -> list[Scene]:
+        """The LAMMPS scenes whose cross-check can resolve its tolerance: LAMMPS
+        runs alongside only where it can resolve the signal."""
+        return [s for s in self.lammps_asked() if unresolvable(s, self.per_decade) is None]
+
+    def lammps_refused(self) -> list[tuple[Scene, str]]:
+        """The LAMMPS scenes left out, each with the reason (the predicted rounding)."""
+        out = []
+        for s in self.lammps_asked():
+            why = unresolvable(s, self.per_decade)
+            if why is not None:
+                out.append((s, why))
+        return out
+
     def scenes(self) -> list[Scene]:
         return self.long() + self.lammps()
+
+
+def unresolvable(scene: Scene, per_decade: int) -> str | None:
+    """Why LAMMPS's cross-check could not resolve ``scene`` (the predicted
+    rounding against the tolerance, ``crosscheck.refuse_unresolvable``), or None."""
+    from ..analysis import crosscheck
+    from ..errors import InputError
+    pl = scene_plan(scene, per_decade)
+    try:
+        crosscheck.refuse_unresolvable(pl, deck.layout(pl))
+    except InputError as exc:
+        return str(exc).split("; ", 1)[-1]
+    return None
 
 
 FULL = Study("full", grains=100_000)
@@ -1033,6 +1060,9 @@ def readme(study: Study, chains: dict, facts: dict) -> str:
                          f"{_num(r['displacement_lammps'])} | {_num(r['displacement_reference'])} |")
     else:
         lines.append("No LAMMPS scene is stored.")
+    for scene, why in study.lammps_refused():
+        lines.append(f"- Not run in LAMMPS: p = {scene.p:g}, {scene.grains} grains, v_i = "
+                     f"{scene.v_impulse:g}: {why}.")
     if facts.get("precision"):
         lines += ["", "LAMMPS's precision against chain length: `lammps_precision.csv`, "
                   "`lammps_precision.png`."]
