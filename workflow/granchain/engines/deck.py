@@ -43,7 +43,7 @@ FULL_DUMP = "chain.dump"
 # reference, 1.2 1.17e-9, 1.1 0.99e-9, 1.05 0.82e-9; the largest overlap the
 # table covers then sits at r = 0.05 max_overlap, still clear of r = 0
 COMPACT_DIAMETER = 1.05
-COMPACT_SKIN = 0.1           # compact deck: neighbour skin / max_overlap
+COMPACT_SKIN = 1.0           # compact deck: neighbour skin / max_overlap
 # the fewest atom types that keep every pair but neighbours apart: grains K - 1
 # apart are at least (K - 1)(D0' - max_overlap) apart, beyond D0' + skin
 COMPACT_TYPES = math.floor((COMPACT_DIAMETER + COMPACT_SKIN) / (COMPACT_DIAMETER - 1.0)
