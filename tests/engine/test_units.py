@@ -133,7 +133,7 @@ def test_bad_physical_input_is_one_line_exit_2_nothing_written(tmp_path, command
 
 
 def test_good_physical_input_plans(tmp_path):
-    """The issue's own command line, as a deck: it plans and writes."""
+    """A bead chain's command line, as a user types it, as a deck: it plans and writes."""
     res = subprocess.run([sys.executable, "-m", "granchain", "deck", "--material", "steel",
                           "--diameter", "8 mm", "--v-impulse", "0.5 m/s", "--gravity", "9.81 m/s^2",
                           "--grains", "60", "--out", str(tmp_path / "d")], capture_output=True,

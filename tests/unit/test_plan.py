@@ -70,7 +70,7 @@ def test_replace_is_safe_for_every_field(field):
 
 
 def test_a_replaced_p_is_planned_anew():
-    """The issue's case: replacing p keeps nothing planned for the old p."""
+    """Replacing p keeps nothing planned for the old p."""
     assert (plan(dataclasses.replace(Scene(p=1.5, grains=400), p=2.0))
             == plan(Scene(p=2.0, grains=400)))
 
