@@ -206,7 +206,7 @@ class Style:
 
 TAILORED = Style()
 GENEROUS_POINTS = 1_000_000
-GENEROUS_INNER = 0.1        # generous table: from r = 0.1 D0' to D0'
+GENEROUS_INNER = 0.1        # generous table: from r = 0.1 D0' (or half the tailored inner r) to D0'
 
 
 def fmt(x: float) -> str:
@@ -217,8 +217,9 @@ def fmt(x: float) -> str:
 def table_span(plan: Plan, lay: Layout, style: Style = TAILORED) -> tuple[float, int, str]:
     """Inner distance, knots and spacing (``RSQ`` or ``R``) of the written table."""
     d0 = lay.diameter
-    if style.generous_table:
-        return GENEROUS_INNER * d0, GENEROUS_POINTS, "R"
+    if style.generous_table:     # wider than the tailored table, on a compact deck too
+        inner = min(GENEROUS_INNER * d0, 0.5 * (d0 - plan.bounds.max_overlap))
+        return inner, GENEROUS_POINTS, "R"
     return d0 - plan.bounds.max_overlap, lay.table_length, plan.scene.table_spacing.upper()
 
 
