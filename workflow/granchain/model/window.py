@@ -25,7 +25,7 @@ from .travel import FAST
 
 MARGIN = 64          # grains integrated ahead of the fast bound on the front
 ROUND = 64           # window sizes are multiples of this
-RUNS = 64            # blocks a LAMMPS run is cut into, before segment ends are added
+RUNS = 64            # blocks a LAMMPS run is cut into, before segment ends are added (48: 12 % slower)
 REFERENCE_EVERY = 64     # steps in a block of the reference's own window
 
 
