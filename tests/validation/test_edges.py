@@ -538,8 +538,8 @@ def test_hundred_thousand_grains(tmp_path):
     8.4e-3 at the weakest reached probe; 2.6e-3 relative measured); the fixed
     floor of 1e-10 would fail it.
 
-    Costs that grow with the chain: LAMMPS integrates every grain (4 ms a
-    step); the reference does too (run_scene does not use its window); each
+    Costs that grow with the chain: both engines integrate only the grains
+    the window holds (model.window), up to the signal's depth here; each
     whole-chain snapshot is a 5 MB text dump, written by LAMMPS and read back
     through MDAnalysis (the default 32, 23 distinct here, added 12 s and 130 MB
     on disk); the deck is 14 MB (a 181k-knot table) and builds in 0.5 s.
