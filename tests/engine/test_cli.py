@@ -2,6 +2,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 
@@ -28,6 +29,16 @@ def test_reference_engine_json(tmp_path):
         assert set(q) == {"exponent", "stderr", "systematic", "fit_range"}
     assert set(out["timings"]) == {"engine_s", "reference_s", "overhead_s", "total_s", "peak_memory_mb"}
     assert out["crosscheck"]["max_rel_velocity_diff"] is None
+
+
+def test_no_forces_leaves_the_force_out(tmp_path):
+    res = granchain("run", "--engine", "reference", "--grains", "200", "--no-forces", "--json",
+                    "--quiet", "--out", str(tmp_path / "ref"))
+    assert res.returncode == 0, res.stderr
+    assert json.loads(res.stdout)["scene"]["forces"] is False
+    assert "force" not in np.load(tmp_path / "ref" / "probes.npz").files
+    units = json.loads((tmp_path / "ref" / "scene.json").read_text())["units"]
+    assert "force" not in units["columns"]["probes.npz"]
 
 
 @pytest.mark.lammps

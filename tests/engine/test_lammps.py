@@ -59,6 +59,21 @@ def test_weak_scene_matches_reference_and_files_are_complete(tmp_path):
     assert not list(tmp_path.glob(".weak.*"))       # no staging left behind
 
 
+def test_without_forces_the_probe_dump_holds_the_probes_alone(tmp_path):
+    """The same LAMMPS run, bit for bit, with a third of the probe dump."""
+    s = Scene(grains=300, duration=3.0)
+    runs = {}
+    for forces in (True, False):
+        res = pipeline.run_scene(s.replace(forces=forces), tmp_path / str(forces))
+        assert res.status == "ok", res.message
+        runs[forces] = np.load(tmp_path / str(forces) / "probes.npz")
+    assert "force" not in runs[False].files and "force" in runs[True].files
+    for name in ("time", "velocity", "displacement"):
+        assert np.array_equal(runs[True][name], runs[False][name]), name
+    sizes = [(tmp_path / str(f) / deck.PROBE_DUMP.format(k=0)).stat().st_size for f in (True, False)]
+    assert sizes[1] < 0.45 * sizes[0]
+
+
 def test_dumps_are_read_at_full_precision(tmp_path):
     s = Scene(grains=100, duration=1.0)
     pl = plan(s)

@@ -41,6 +41,22 @@ def test_table_is_zero_at_contact_and_spans_the_overlaps():
     assert len(rows) == lay.table_length
 
 
+@pytest.mark.parametrize("p", [1.2, 1.5])
+def test_table_and_coordinates_are_the_c_library_pow(p):
+    """The deck's text must not depend on the CPU: its powers are libm's, value
+    by value, not NumPy's vectorised routine (whose last bit depends on AVX-512)."""
+    import math
+    pl = plan(Scene(grains=300, p=p))
+    lay = deck.layout(pl)
+    _, rows = _table(pl, lay)
+    delta = lay.diameter - rows[:, 1]
+    eta = lay.classes[0]
+    assert [eta * math.pow(d, p) for d in delta] == list(rows[:, 3])
+    assert [eta / (p + 1.0) * math.pow(d, p + 1.0) for d in delta] == list(rows[:, 2])
+    load = np.arange(1, pl.grains + 1) * pl.statics.masses[0] * pl.statics.gravity
+    assert [math.pow(x / eta, 1.0 / p) for x in load] == list(pl.statics.overlaps)
+
+
 def test_deck_is_pure_and_round_trips():
     s = Scene(grains=120)
     pl = plan(s)
@@ -87,10 +103,13 @@ def test_types_cycle_and_exclusions_cover_non_neighbours():
 
 @pytest.mark.parametrize("name, v_impulse", [("weak", 1e-3), ("intermediate", 1.0), ("strong", 1e3)])
 def test_committed_decks_are_what_the_code_writes(name, v_impulse):
-    """lammps_inputs/ holds the canonical decks; they must not drift from the code."""
+    """lammps_inputs/ holds the canonical decks (the paper's scenes, as
+    ``granchain reproduce`` writes them); they must not drift from the code."""
     from pathlib import Path
+    from granchain.jobs import paper
     folder = Path(__file__).resolve().parents[2] / "lammps_inputs" / name
-    files = deck.build(plan(Scene(v_impulse=v_impulse)))
+    assert paper.CANONICAL_DECKS[name] == v_impulse
+    files = deck.build(plan(paper.FULL.base().replace(v_impulse=v_impulse)))
     listed = [f.name for f in folder.iterdir() if not f.name.startswith(".")]
     assert sorted([*files, store.MANIFEST]) == sorted(listed)
     for fname, text in files.items():

@@ -47,6 +47,7 @@ OTHER = {
     "pair": ({}, "lepton"),
     "precompression": ({}, 50.0),
     "window": ({}, False),
+    "forces": ({}, False),
     "units": ({}, "si"),
     "chain": ({"units": "si", "grains": None, "gravity": 9.81, "v_impulse": 0.01}, STEEL),
 }

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from granchain.engines import reference
+from granchain.engines import deck, reference
 from granchain.model import contact
 from granchain.model.plan import plan
 from granchain.model.scene import Scene
@@ -90,6 +90,21 @@ def test_run_samples_match_the_scene():
     assert t.velocity[0, 0] == s.v_impulse and np.all(t.displacement[0] == 0)
     assert len(t.snapshot_time) == len(pl.schedule.snapshot_steps)
     assert r.force_evaluations == pl.steps + 1
+
+
+def test_without_forces_only_the_force_is_missing():
+    """Scene.forces decides what is recorded, not what is integrated: the probe
+    series are the same doubles, and only the probes are sampled."""
+    s = Scene(grains=150, duration=2.0)
+    on, off = (reference.run(plan(x)).trajectory for x in (s, s.replace(forces=False)))
+    assert off.force is None and on.force.shape == on.velocity.shape
+    assert np.array_equal(on.velocity, off.velocity)
+    assert np.array_equal(on.displacement, off.displacement)
+    assert np.array_equal(on.snapshot_velocity, off.snapshot_velocity)
+    assert "force" not in off.probes_npz()
+    pl = plan(s.replace(forces=False))
+    assert np.array_equal(deck.sensor_atoms(pl), np.unique(pl.statics.index(pl.schedule.probe_grains) + 1))
+    assert len(deck.sensor_atoms(plan(s))) > 2 * len(deck.sensor_atoms(pl))
 
 
 def _final_error(scheme, k, ref, scene, T):

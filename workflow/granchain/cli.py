@@ -140,6 +140,9 @@ def _scene_parent(axes: bool) -> argparse.ArgumentParser:
     parent.add_argument("--no-window", action="store_true",
                         help="integrate the whole chain at every step, in both engines, instead "
                              "of only the grains the signal can have reached")
+    parent.add_argument("--no-forces", action="store_true",
+                        help="dump the probes alone, without the neighbours whose displacements "
+                             "give the force each probe reads (probes.npz then has no force)")
     return parent
 
 
@@ -240,6 +243,8 @@ def scene_from_args(args, axes: dict | None = None) -> Scene:
         given["compact_deck"] = False
     if getattr(args, "no_window", False):
         given["window"] = False
+    if getattr(args, "no_forces", False):
+        given["forces"] = False
     given.update({k: v[0] for k, v in (axes or {}).items()})
     for extra in ("material", "floor"):
         if getattr(args, extra, None) is not None:

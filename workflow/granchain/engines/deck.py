@@ -339,9 +339,12 @@ def schedule_text(steps: list[int], end: int) -> str:
 
 
 def sensor_atoms(plan: Plan) -> np.ndarray:
-    """Atom ids in the probe dump: every probe grain and its neighbours (the
-    contact forces a probe reads need their displacements)."""
+    """Atom ids in the probe dump: every probe grain and, where the scene records
+    the forces the probes read (``Scene.forces``), its neighbours (those forces
+    need their displacements)."""
     ids = plan.statics.index(plan.schedule.probe_grains) + 1
+    if not plan.scene.forces:
+        return np.unique(ids)
     around = np.concatenate([ids - 1, ids, ids + 1])
     return np.unique(around[(around >= 1) & (around <= plan.grains)])
 

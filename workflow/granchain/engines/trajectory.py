@@ -3,7 +3,8 @@
 All arrays are float64, positive downward, in the run's units (``plan.statics.units``).
 ``velocity``, ``displacement`` and ``force`` are (T, P): sample time by probe;
 the displacement is from equilibrium (psi of Eq. 5), the force is what a sensor
-bead reads, the mean of the grain's two contact forces (``contact_forces``).
+bead reads, the mean of the grain's two contact forces (``contact_forces``),
+where the scene records it.
 Snapshots are (S, N) grain velocities of the whole chain at ``snapshot_time``.
 ``in_units`` converts to SI for a physical scene.
 """
@@ -60,13 +61,15 @@ class Trajectory:
         return {"time": self.snapshot_time, "velocity": self.snapshot_velocity}
 
 
-def contact_forces(plan, start_overlaps, sensors, moved) -> np.ndarray:
+def contact_forces(plan, start_overlaps, sensors, moved) -> np.ndarray | None:
     """The force a sensor bead reads at every probe, (T, P): the mean of the
     contact forces above and below it, ``eta_c delta_c**p`` (zero for an open
-    contact). ``start_overlaps`` (N,) are the deck's overlaps at t = 0,
+    contact); None where the scene records no forces (``Scene.forces``). ``start_overlaps`` (N,) are the deck's overlaps at t = 0,
     ``sensors`` the 0-based indices of the grains whose displacement from the
     start ``moved`` (T, S) holds (every probe and its neighbours). Above the
     chain's grain 1 acts the precompression's push (with a striker, beside its contact)."""
+    if not plan.scene.forces:
+        return None
     st, p = plan.statics, plan.scene.p
     column = {int(i): k for k, i in enumerate(sensors)}
     etas = np.asarray(st.etas, float)

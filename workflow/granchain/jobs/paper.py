@@ -48,7 +48,9 @@ class Figures:
     crossover_impulses: tuple = tuple(float(10 ** (k / 4)) for k in range(-2, 9))
 
     def base(self) -> Scene:
-        return Scene(grains=self.grains)
+        # no figure or table uses the force the probes read: the probe dumps
+        # hold the probes alone (Scene.forces)
+        return Scene(grains=self.grains, forces=False)
 
     def fig3(self) -> list[Scene]:
         return sweep.expand(self.base(), {"p": list(self.fig3_p), "v_impulse": list(self.impulses)})

@@ -172,7 +172,7 @@ def units_record(plan: Plan) -> dict:
             "columns": {
         "probes.npz": {"time": unit["time"], "grain": "grain number (0 is a striker)",
                        "velocity": unit["velocity"], "displacement": unit["length"],
-                       "force": unit["force"]},
+                       **({"force": unit["force"]} if plan.scene.forces else {})},
         "snapshots.npz": {"time": unit["time"], "velocity": unit["velocity"]},
         "peaks.csv": {"grain": "grain number", "depth": "grains", "v_peak": unit["velocity"],
                       "t_peak": unit["time"], "a_peak": unit["length"], "t_arrival": unit["time"],

@@ -6,19 +6,38 @@ so ``F = -dV/dr``. Separated grains (``delta <= 0``) feel nothing: the chain
 carries no tension.
 """
 
+import math
+
 import numpy as np
 
 
+def portable_power(x, y: float) -> np.ndarray:
+    """``x**y`` element by element through the C library's ``pow``. NumPy's
+    vectorised power picks a routine by CPU: with AVX-512 it returns a last bit
+    that differs, for a few per cent of arguments, from the one without. What
+    the deck writes as text (the static overlaps behind the coordinates, the
+    contact table) must be the same on every machine, so it is computed here."""
+    x = np.asarray(x, dtype=float)
+    return np.fromiter((_pow(v, y) for v in x.ravel()), float, x.size).reshape(x.shape)
+
+
+def _pow(x: float, y: float) -> float:
+    try:
+        return math.pow(x, y)
+    except OverflowError:       # NumPy's inf, which the callers test for
+        return math.inf
+
+
 def force(delta, eta: float, p: float):
-    """Contact force ``eta * delta**p`` (zero where ``delta <= 0``)."""
-    delta = np.asarray(delta, dtype=float)
-    return eta * np.power(np.maximum(delta, 0.0), p)
+    """Contact force ``eta * delta**p`` (zero where ``delta <= 0``), with
+    ``portable_power``."""
+    return eta * portable_power(np.maximum(delta, 0.0), p)
 
 
 def energy(delta, eta: float, p: float):
-    """Contact energy ``eta / (p + 1) * delta**(p + 1)`` (zero where ``delta <= 0``)."""
-    delta = np.asarray(delta, dtype=float)
-    return eta / (p + 1.0) * np.power(np.maximum(delta, 0.0), p + 1.0)
+    """Contact energy ``eta / (p + 1) * delta**(p + 1)`` (zero where ``delta <= 0``),
+    with ``portable_power``."""
+    return eta / (p + 1.0) * portable_power(np.maximum(delta, 0.0), p + 1.0)
 
 
 def stiffness(delta, eta: float, p: float):

@@ -331,11 +331,11 @@ def _statics(s: Scene, grains: int) -> Statics:
     else:
         load = gravity * np.cumsum(masses)
         load[1 - first:] += f0                    # the precompression pushes on grain 1
-    overlaps = _frozen_array((load / eta) ** (1.0 / s.p))
+    overlaps = _frozen_array(contact.portable_power(load / eta, 1.0 / s.p))
     start = overlaps
     if first == 0:                                # the striker sits on the chain at zero overlap
         rest = np.concatenate([[0.0], gravity * np.cumsum(masses[1:]) + f0])
-        start = _frozen_array((rest / etas) ** (1.0 / s.p))
+        start = _frozen_array(contact.portable_power(rest / etas, 1.0 / s.p))
     return Statics(grains=grains, overlaps=overlaps, first_grain=first,
                    masses=_frozen_array(masses), etas=_frozen_array(etas),
                    mass=mass, eta=eta, gravity=float(gravity), precompression=float(f0),

@@ -85,6 +85,9 @@ class Scene:
     distance shorter than ``diameter`` (see ``engines.deck.layout``). window:
     integrate only the grains the signal can have reached, in both engines
     (see ``model.window``); false integrates the whole chain at every step.
+    forces: record the force each probe reads (the mean of its two contact
+    forces, which needs its neighbours' displacements in the probe dump);
+    false dumps the probes alone, a third of the lines to write and read.
 
     units: ``program`` (the paper's program units, as every number above) or
     ``si`` (every dimensional input in SI: m, kg, s, N, N/m**p). chain: real
@@ -120,6 +123,7 @@ class Scene:
     chain: Chain | None = None
     precompression: float = 0.0
     window: bool = True
+    forces: bool = True
 
     def __post_init__(self):
         _finite("tolerance", self.tolerance, positive=True)
@@ -167,7 +171,7 @@ class Scene:
                 raise InputError("table_points", self.table_points, "expected 100 to 5000000")
         if self.depth is not None:
             _finite("depth", self.depth, positive=True, integer=True)
-        for name in ("compact_deck", "window"):
+        for name in ("compact_deck", "window", "forces"):
             if not isinstance(getattr(self, name), bool):
                 raise InputError(name, getattr(self, name), "expected true or false")
         _choice("units", self.units, UNIT_SYSTEMS)
