@@ -25,6 +25,11 @@ def test_smoke_benchmark(tmp_path):
     assert s["tailored_vs_naive_speedup"] > 2
     assert s["savings"]["naive"]["errors"]["v_peak"] <= s["savings"]["tailored"]["errors"]["v_peak"]
     assert s["batch"]["identical"]
+    thr = s["throughput"]
+    assert s["lammps_window_speedup"] == thr["lammps_window_speedup"] > 0
+    assert s["reference_window_speedup"] == thr["reference_verlet_window_speedup"] > 0
+    assert s["reference_vs_lammps_throughput"] > 1
+    assert thr["window_max_abs_velocity_diff"] < 1e-10      # the window's ring, ~1e-11 (docs/speed.md)
     assert s["mpi"] and s["mpi"][0]["max_rel_velocity_diff"] <= 1e-10
     for name in s["scenes"]:
         assert (out / f"{name}.png").stat().st_size > 10_000

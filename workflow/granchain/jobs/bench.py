@@ -264,11 +264,18 @@ def kernel_limit(plan: Plan) -> dict:
             "first_call_s": kernels.first_call_s}
 
 
+LAMMPS_PAIRS = 3     # plain/window pairs of LAMMPS runs in ``throughput``
+
+
 def throughput(scene: Scene, work: Path, repeats: int, progress=lambda m: None) -> dict:
     """Atom-steps per second of every engine on one scene and step, with and
-    without the window, the runs of each pair taken in turn (the best of
-    ``repeats``); throughput counts the whole chain's atom-steps, so a window
-    shows as speed. Beside them the bare compiled kernel (``kernel_limit``)."""
+    without the window (the best of ``repeats`` runs each; LAMMPS at least
+    ``LAMMPS_PAIRS``); throughput counts the whole chain's atom-steps, so a
+    window shows as speed. The runs go in pairs, plain then windowed, and the
+    window's speedup is the median of the pairs' ratios: this machine's speed
+    drifts by tens of per cent over minutes, which a ratio of two runs taken
+    back to back cancels and a ratio of the two best runs need not. Beside them
+    the bare compiled kernel (``kernel_limit``)."""
     windowed, full = make_plan(scene.replace(window=True)), make_plan(scene.replace(window=False))
     atom_steps = full.grains * full.steps
     engines = {"lammps": lambda pl: _lammps_once(pl, deck.TAILORED, work / "run")[0],
@@ -280,13 +287,16 @@ def throughput(scene: Scene, work: Path, repeats: int, progress=lambda m: None) 
            "window_atom_steps": windows.atom_steps(windows.blocks(windowed))}
     for name, once in engines.items():
         walls = {"plain": [], "window": []}
-        for _ in range(1 if name == "reference_numpy" else repeats):
+        pairs = 1 if name == "reference_numpy" else (
+            max(repeats, LAMMPS_PAIRS) if name == "lammps" else repeats)
+        for _ in range(pairs):
             walls["plain"].append(once(full))
             walls["window"].append(once(windowed))
         for kind, w in walls.items():
             out[f"{name}_{kind}_wall_s"] = min(w)
             out[f"{name}_{kind}_atom_steps_per_s"] = atom_steps / min(w)
-        out[f"{name}_window_speedup"] = min(walls["plain"]) / min(walls["window"])
+        out[f"{name}_window_speedup"] = float(np.median(np.divide(walls["plain"],
+                                                                   walls["window"])))
         progress(f"  {name:<20} {atom_steps / min(walls['plain']):.3g} atom-steps/s, window "
                  f"{out[f'{name}_window_speedup']:.2f}x")
     ref_full = reference.run(full, guard=False)
