@@ -64,9 +64,10 @@ class Trajectory:
 def contact_forces(plan, start_overlaps, sensors, moved) -> np.ndarray | None:
     """The force a sensor bead reads at every probe, (T, P): the mean of the
     contact forces above and below it, ``eta_c delta_c**p`` (zero for an open
-    contact); None where the scene records no forces (``Scene.forces``). ``start_overlaps`` (N,) are the deck's overlaps at t = 0,
-    ``sensors`` the 0-based indices of the grains whose displacement from the
-    start ``moved`` (T, S) holds (every probe and its neighbours). Above the
+    contact); None where the scene records no forces (``Scene.forces``).
+    ``start_overlaps`` (N,) are the deck's overlaps at t = 0, ``sensors`` the
+    0-based indices of the grains whose displacement from the start ``moved``
+    (T, S) holds (every probe and its neighbours). Above the
     chain's grain 1 acts the precompression's push (with a striker, beside its contact)."""
     if not plan.scene.forces:
         return None
