@@ -96,7 +96,7 @@ def test_a_run_killed_at_each_step_of_publishing(earlier, tmp_path, step, how, k
     out, before = earlier
     marker = tmp_path / "paused"
     code = ("import sys\nfrom granchain import store, cli\n"
-            + ("store._renameat2 = None\n" if how == "fallback" else "")
+            + ("store.renames._renameat2 = None\n" if how == "fallback" else "")
             + "sys.exit(cli.main(sys.argv[1:]))")
     proc = subprocess.Popen([sys.executable, "-c", code, "run", *SCENE[:-1], "--grains", "120",
                              "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -102,7 +102,7 @@ PUBLISH = """
     from pathlib import Path
     from granchain import store
     if sys.argv[2] == "fallback":
-        store._renameat2 = None          # as on a system or file system without renameat2
+        store.renames._renameat2 = None          # as on a system or file system without renameat2
     out = Path(sys.argv[1])
     with store.staging(out) as tmp:
         (tmp / "result.txt").write_text("new")
