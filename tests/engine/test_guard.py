@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from granchain import Scene, cli, plan
+from granchain.cli import commands
 from granchain.engines import guard, reference
 from granchain.errors import StabilityError
 from granchain.jobs import run as pipeline
@@ -79,11 +80,11 @@ def test_a_run_that_blows_up_keeps_earlier_results(tmp_path, unchecked_step, eng
                                                      capsys):
     out = tmp_path / "run"
     good = Scene(grains=100, v_impulse=1e-2, engine=engine)
-    assert pipeline.run_scene(good, out).status == "ok"
+    assert pipeline.run(good, out).status == "ok"
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     pl = plan(good)
     limit = 2.0 / pl.bounds.omega_max
-    monkeypatch.setattr(cli, "scene_from_args",
+    monkeypatch.setattr(commands, "scene_from_args",
                         lambda args: good.replace(timestep=unchecked_step(3.0 * limit)))
     code = cli.main(["run", "--out", str(out), "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
@@ -101,7 +102,7 @@ def test_a_run_that_blows_up_keeps_earlier_results(tmp_path, unchecked_step, eng
 
 @pytest.mark.lammps
 def test_a_good_run_records_its_energy(tmp_path):
-    res = pipeline.run_scene(Scene(grains=300, v_impulse=1e-2), tmp_path / "ok")
+    res = pipeline.run(Scene(grains=300, v_impulse=1e-2), tmp_path / "ok")
     assert res.status == "ok", res.message
     record = json.loads((res.out / "scene.json").read_text())["energy"]
     # both engines: Verlet at the budget's step, ~(omega dt)**2 ~ 1e-5 of the impulse's energy

@@ -19,10 +19,14 @@ import numpy as np
 import pytest
 
 from granchain import Scene, cli, plan
-from granchain.engines import deck, dumps, lammps
 from granchain.errors import EngineError, StabilityError
 from granchain.jobs import run as pipeline
 from granchain.record import RunRecord
+from granchain.engines import registry
+from granchain.engines.lammps import deck, engine
+from granchain.engines.lammps import dumps
+from granchain.engines.lammps import names
+from granchain.engines.lammps import style
 
 ROOT = os.geteuid() == 0     # root ignores permission bits
 
@@ -257,9 +261,9 @@ def real_dumps(tmp_path_factory):
     """A short real LAMMPS run (50 grains, three segments): its folder and plan."""
     pl = plan(Scene(grains=50, v_impulse=1e-3))
     folder = tmp_path_factory.mktemp("dumps")
-    for name, text in deck.build(pl).items():
-        (folder / name).write_text(text)
-    lammps.run_deck(folder, deck.INPUT)
+    deck.write(pl, folder)
+    with registry.get("lammps").start(pl, folder) as running:
+        running.wait(read=False)
     assert len(pl.schedule.segment_ends) >= 2
     return folder, pl
 
@@ -268,7 +272,7 @@ def _broken(folder: Path, tmp: Path, change) -> Path:
     """A copy of the run's folder with segment 1's probe dump changed by ``change``."""
     copy = tmp / "run"
     shutil.copytree(folder, copy)
-    path = copy / deck.PROBE_DUMP.format(k=1)
+    path = copy / names.PROBE_DUMP.format(k=1)
     text = path.read_text()
     new = change(text)
     if new is None:
@@ -336,7 +340,7 @@ def test_a_broken_dump_is_a_clear_engine_error(real_dumps, tmp_path, change, wor
         dumps.read_probe_segment(broken, pl, 1)
     message = str(err.value)
     assert type(err.value) in (EngineError, StabilityError)   # ours, not a reader's own type
-    assert "\n" not in message and deck.PROBE_DUMP.format(k=1) in message and words in message
+    assert "\n" not in message and names.PROBE_DUMP.format(k=1) in message and words in message
 
 
 # -- LAMMPS dying mid-run, a dump truncated after it: earlier results stay --------
@@ -346,32 +350,32 @@ def first_run(tmp_path_factory):
     """A complete small LAMMPS run in ``parent/run``: (out, its files' bytes)."""
     parent = tmp_path_factory.mktemp("pipeline")
     out = parent / "run"
-    result = pipeline.run_scene(Scene(grains=200), out)
+    result = pipeline.run(Scene(grains=200), out)
     assert result.status == "ok"
     return out, tree(out)
 
 
 def _dies_after_first_segment(original):
-    def input_text(pl, lay, style=deck.TAILORED):
-        lines = original(pl, lay, style).splitlines()
+    def input_text(pl, lay, style=style.TAILORED, folder=None):
+        lines = original(pl, lay, style, folder).splitlines()
         first_run = next(i for i, line in enumerate(lines) if line.startswith("run "))
         return "\n".join(lines[:first_run + 1] + ["no_such_command 1"] + lines[first_run + 1:]) + "\n"
     return input_text
 
 
 def _truncates_last_dump(original):
-    def run_deck(folder, input_name, log_name="log.lammps"):
-        result = original(folder, input_name, log_name)
-        last = max(Path(folder).glob("probes.*.dump"), key=lambda p: int(p.name.split(".")[1]))
+    def wait(self, read=True):
+        result = original(self, read)
+        last = max(self.folder.glob("probes.*.dump"), key=lambda p: int(p.name.split(".")[1]))
         last.write_bytes(last.read_bytes()[:last.stat().st_size // 3])
         return result
-    return run_deck
+    return wait
 
 
 BREAKS = [
     pytest.param(lambda mp: mp.setattr(deck, "input_text", _dies_after_first_segment(deck.input_text)),
                  "Unknown command", id="lammps-dies-mid-run"),
-    pytest.param(lambda mp: mp.setattr(lammps, "run_deck", _truncates_last_dump(lammps.run_deck)),
+    pytest.param(lambda mp: mp.setattr(engine.Running, "wait", _truncates_last_dump(engine.Running.wait)),
                  "truncated", id="dump-truncated-after-the-run"),
 ]
 
@@ -385,7 +389,7 @@ def _left_beside(out: Path) -> list[str]:
 def test_a_failed_run_leaves_the_earlier_result(first_run, monkeypatch, breaks, words):
     out, before = first_run
     breaks(monkeypatch)
-    rec = pipeline.run_scene(Scene(grains=200), out)    # a failed run is a record, not a raise
+    rec = pipeline.run(Scene(grains=200), out)    # a failed run is a record, not a raise
     assert rec.status == "engine_error" and not rec.ok
     message = rec.message
     assert "\n" not in message and words in message and "untouched" in message
@@ -398,7 +402,7 @@ def test_a_failed_run_leaves_the_earlier_result(first_run, monkeypatch, breaks, 
     assert rec.out == failed
     assert json.loads((failed / "scene.json").read_text())["status"] == "engine_error"
     assert RunRecord.load(failed).status == "engine_error"
-    assert "Loop time of" in (failed / deck.LOG).read_text()
+    assert "Loop time of" in (failed / names.LOG).read_text()
     assert not any((failed / f).exists() for f in ("probes.npz", "fit.json", "peaks.csv"))
 
 

@@ -18,15 +18,15 @@ import numpy as np
 import pytest
 
 from granchain import RunRecord, Scene, store
-from granchain.engines import deck
 from granchain.jobs import sweep
+from granchain.engines.lammps import names
 
 # Waiting for a state of the killed process: it reaches it within seconds on
 # any machine that runs the suite; the limit only keeps a broken run from
 # hanging the suite.
 DEADLINE_S = 120
 POLL_S = 0.02
-FIRST_DUMP = deck.PROBE_DUMP.format(k=0)   # there once LAMMPS runs
+FIRST_DUMP = names.PROBE_DUMP.format(k=0)   # there once LAMMPS runs
 
 
 def granchain(*args):

@@ -6,8 +6,8 @@ import json
 import pytest
 
 from granchain import cli
-from granchain.analysis import crosscheck
 from granchain.jobs import precision
+from granchain.model import precision as prediction
 
 pytestmark = pytest.mark.lammps
 
@@ -39,4 +39,4 @@ def test_prediction_bounds_a_measured_run(tmp_path):
     assert row["reached"] >= 4
     assert row["measured"] <= row["predicted"]
     assert row["measured"] >= row["predicted"] / 20.0
-    assert row["predicted"] == pytest.approx(crosscheck.ROUNDING_GAIN * row["model"])
+    assert row["predicted"] == pytest.approx(prediction.ROUNDING_GAIN * row["model"])

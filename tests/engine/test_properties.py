@@ -26,11 +26,20 @@ import pytest
 from hypothesis import assume, event, example, given, note, settings
 from hypothesis import strategies as st
 
-from granchain.engines import deck, lammps, reference
+from granchain.engines import reference, registry
 from granchain.errors import InputError
 from granchain.model import contact
 from granchain.model.plan import Plan, plan
 from granchain.model.scene import TABLE_SPACINGS, TABLE_STYLES, Scene
+from granchain.engines.lammps import data
+from granchain.engines.lammps import deck
+from granchain.engines.lammps import log as lammps_log
+from granchain.engines.lammps import names
+from granchain.engines.lammps import readback
+from granchain.engines.lammps import script
+from granchain.engines.lammps import style, table
+from granchain.engines.lammps.text import fmt
+from granchain.model import layout as layouts
 
 EPS = float(np.finfo(float).eps)
 U = EPS / 2
@@ -69,7 +78,7 @@ def accept(inputs: dict) -> Plan:
     inputs, first thing in its message."""
     try:
         pl = plan(Scene(**inputs))
-        deck.layout(pl)
+        layouts.layout(pl)
         return pl
     except InputError as exc:
         assert exc.option in FIELDS, exc
@@ -102,7 +111,7 @@ def scenes(draw, pairs=("table",), max_grains=300):
         pair=draw(st.sampled_from(pairs)),
     )
     pl = accept(inputs)
-    if pl.scene.pair == "table" and deck.layout(pl).table_length > TABLE_CAP:
+    if pl.scene.pair == "table" and layouts.layout(pl).table_length > TABLE_CAP:
         pl = accept(dict(inputs, table_points=draw(st.integers(1000, TABLE_CAP))))
     return pl
 
@@ -114,7 +123,7 @@ def replace(pl: Plan, **changes) -> Plan:
 
 def data_z(files: dict) -> np.ndarray:
     """z of atoms 1..N+1 as the data file holds them."""
-    lines = files[deck.DATA].splitlines()
+    lines = files[names.DATA].splitlines()
     rows = lines[lines.index("Atoms # atomic") + 2:]
     return np.array([float(line.split()[4]) for line in rows])
 
@@ -136,11 +145,11 @@ def read_dump(path: Path) -> list[tuple[int, dict]]:
 
 
 def read_thermo(log: str) -> np.ndarray:
-    """Rows under the deck's thermo header (lammps.ENERGY_COLUMNS) in a LAMMPS log."""
+    """Rows under the deck's thermo header (lammps_log.ENERGY_COLUMNS) in a LAMMPS log."""
     rows, inside = [], False
     for line in log.splitlines():
         words = line.split()
-        if tuple(words) == lammps.ENERGY_COLUMNS:
+        if tuple(words) == lammps_log.ENERGY_COLUMNS:
             inside = True
         elif inside:
             try:
@@ -163,20 +172,19 @@ def test_every_deck_runs_in_lammps(pl, k):
     # half a step short of k steps: ceil() gives exactly k, whatever the rounding of k dt
     short = replace(pl, timestep=pl.dt, duration=(k - 0.5) * pl.dt)
     assert short.steps == k
-    files = deck.build(short)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        for name, text in files.items():
-            (folder / name).write_text(text)
-        lammps.run_deck(folder, deck.INPUT)            # raises EngineError on LAMMPS's ERROR
-        log = (folder / deck.LOG).read_text()
+        deck.write(short, folder)
+        with registry.get("lammps").start(short, folder) as running:
+            running.wait(read=False)                   # raises EngineError on LAMMPS's ERROR
+        log = (folder / names.LOG).read_text()
         loops = re.findall(r"Loop time of \S+ on \d+ procs for (\d+) steps with (\d+) atoms", log)
         assert loops == [(str(k), str(short.grains + 1))]
         thermo = read_thermo(log)                     # printed at the run's first and last step
         assert [int(row[0]) for row in thermo] == [0, k] and np.all(np.isfinite(thermo))
-        probes = read_dump(folder / deck.PROBE_DUMP.format(k=0))
-        snapshot_dump = folder / deck.SNAPSHOT_DUMP.format(k=0)
-        assert snapshot_dump.exists() == bool(deck.segment_snapshots(short)[0])
+        probes = read_dump(folder / names.PROBE_DUMP.format(k=0))
+        snapshot_dump = folder / names.SNAPSHOT_DUMP.format(k=0)
+        assert snapshot_dump.exists() == bool(script.segment_snapshots(short)[0])
         snapshots = read_dump(snapshot_dump) if snapshot_dump.exists() else []
     assert [s for s, _ in probes] == list(range(0, k + 1, short.budget.sample_every))
     assert [s for s, _ in snapshots] == [int(x) for x in short.schedule.snapshot_steps]
@@ -185,13 +193,13 @@ def test_every_deck_runs_in_lammps(pl, k):
     for _, frame in snapshots:
         assert np.array_equal(frame["id"], np.arange(1, short.grains + 1))
     _, start = probes[0]
-    ids = deck.sensor_atoms(short)                  # every probe and its neighbours
+    ids = layouts.sensor_atoms(short)                  # every probe and its neighbours
     assert np.array_equal(start["id"], ids)
     # the start as the scene has it, exactly: the 17-digit dump reads back to the
     # same doubles, LAMMPS reads the data file's coordinates exactly and sets the
     # top grain's velocity to the deck's v_impulse, every other grain's to zero
     assert np.array_equal(start["vz"], np.where(ids == 1, short.scene.v_impulse, 0.0))
-    assert np.array_equal(start["z"], deck.layout(short).positions[ids - 1])
+    assert np.array_equal(start["z"], layouts.layout(short).positions[ids - 1])
     assert np.all(start["c_disp[3]"] == 0.0)
     event(f"pair {short.scene.pair}, {len(probes)} probe frames, {len(snapshots)} snapshots")
 
@@ -244,7 +252,7 @@ def upward_force(delta: np.ndarray, scene: Scene) -> tuple[np.ndarray, np.ndarra
 @example(pl=plan(Scene(grains=100, p=1.0, mass=1e2, gravity=10.0, eta=56.57, diameter=1e4,
                        v_impulse=0.0)))
 def test_reference_equilibrium_is_balanced_to_rounding(pl):
-    scene, lay = pl.scene, deck.layout(pl)
+    scene, lay = pl.scene, layouts.layout(pl)
     n = pl.grains
     accel = reference.acceleration_function(pl)
     # at psi = 0 every contact's excess force is F(delta0) - F(delta0) of the same
@@ -263,7 +271,7 @@ def test_reference_equilibrium_is_balanced_to_rounding(pl):
     # (1e5 ulps on the default compact deck, up to 1e-4 of a grain's weight on the
     # generated full-diameter ones); the reference, started at
     # initial_displacement, must see that same force, to the bound above
-    z = data_z({deck.DATA: deck.data_text(pl, lay)})
+    z = data_z({names.DATA: data.data_text(pl, lay)})
     assert np.array_equal(z, lay.positions)
     net, largest = upward_force(lay.diameter - np.diff(z), scene)
     psi0 = reference.initial_displacement(pl)
@@ -399,7 +407,7 @@ def test_momentum_identity_covers_gaps_and_the_floor(grains, gravity, v_impulse)
 # -- the deck, read back, reproduces the scene --------------------------------
 
 def assert_reproduces(back: dict, pl: Plan):
-    scene, lay = pl.scene, deck.layout(pl)
+    scene, lay = pl.scene, layouts.layout(pl)
     # integers, strings and doubles the deck writes with 17 digits (round-trip exact)
     assert back["grains"] == pl.grains and back["atoms"] == pl.grains + 1
     assert back["deck_types"] == lay.types
@@ -441,41 +449,41 @@ def assert_reproduces(back: dict, pl: Plan):
 @example(pl=plan(Scene(grains=300, p=3.5, table_style="linear", compact_deck=False)))
 @example(pl=plan(Scene(grains=120, p=2.0, gravity=5.0, pair="lepton")))
 def test_deck_read_back_reproduces_the_scene(pl):
-    assert_reproduces(deck.read_back(deck.build(pl)), pl)
+    assert_reproduces(readback.read_back(deck.build(pl)), pl)
 
 
 @pytest.mark.parametrize("name, v_impulse", COMMITTED)
 def test_committed_decks_read_back_as_their_scenes(name, v_impulse):
     folder = Path(__file__).resolve().parents[2] / "lammps_inputs" / name
     files = {f.name: f.read_text() for f in folder.iterdir() if not f.name.startswith(".")}
-    assert_reproduces(deck.read_back(files), plan(Scene(v_impulse=v_impulse)))
+    assert_reproduces(readback.read_back(files), plan(Scene(v_impulse=v_impulse)))
 
 
 def test_read_back_reads_commands_not_comments():
     pl = plan(Scene(grains=50))
     files = deck.build(pl)
-    text = files[deck.INPUT]
+    text = files[names.INPUT]
     # the header comment states p, eta, m, g, N and v_i as well; read_back must not use it
     header = next(line for line in text.splitlines() if line.startswith("# p = "))
     garbled = header.replace("p = 1.5", "p = 2.5").replace("eta = 5657.0", "eta = 1.0")
     garbled = garbled.replace("N = 50", "N = 7").replace("g = 1.0", "g = 3.0")
     assert all(x in garbled for x in ("p = 2.5", "eta = 1.0", "N = 7", "g = 3.0"))
-    back = deck.read_back({**files, deck.INPUT: text.replace(header, garbled)})
+    back = readback.read_back({**files, names.INPUT: text.replace(header, garbled)})
     assert_reproduces(back, pl)
     # the commands are what counts
-    faster = text.replace(f"velocity        top set 0.0 0.0 {deck.fmt(pl.scene.v_impulse)}",
+    faster = text.replace(f"velocity        top set 0.0 0.0 {fmt(pl.scene.v_impulse)}",
                           "velocity        top set 0.0 0.0 0.5")
-    assert deck.read_back({**files, deck.INPUT: faster})["v_impulse"] == 0.5
+    assert readback.read_back({**files, names.INPUT: faster})["v_impulse"] == 0.5
     with pytest.raises(ValueError, match="no header comment"):
-        deck.read_back({**files, deck.INPUT: text.replace(header, "#")})
+        readback.read_back({**files, names.INPUT: text.replace(header, "#")})
 
 
 def test_read_back_of_a_generous_table_deck(monkeypatch):
     """The benchmark's generous table (linear, even in r, from 0.1 D0') reads
     back too; fewer knots than its 1e6 keep the test fast."""
-    monkeypatch.setattr(deck, "GENEROUS_POINTS", 3000)
+    monkeypatch.setattr(table, "GENEROUS_POINTS", 3000)
     pl = plan(Scene(grains=40, compact_deck=False, p=2.0))
-    back = deck.read_back(deck.build(pl, deck.Style(generous_table=True)))
+    back = readback.read_back(deck.build(pl, style.Style(generous_table=True)))
     assert (back["table_style"], back["table_spacing"]) == ("linear", "r")
     assert back["table_length"] == back["table_knots"] == 3000
     assert back["p"] == pytest.approx(pl.scene.p, rel=1e-12, abs=0)

@@ -6,10 +6,14 @@ import numpy as np
 import pytest
 
 from granchain import Scene, plan
-from granchain.analysis import crosscheck
-from granchain.engines import deck, lammps, registry
+from granchain.engines import registry
 from granchain.jobs import run as pipeline
 from granchain.model import window
+from granchain.engines.lammps import log as lammps_log
+from granchain.engines.lammps import names
+from granchain.engines.lammps import script
+from granchain.model import layout as layouts
+from granchain.model import precision
 
 pytestmark = pytest.mark.lammps
 
@@ -22,14 +26,14 @@ def test_lammps_window_equals_the_whole_chain_within_its_rounding(tmp_path):
     of each other."""
     s = Scene(grains=800, v_impulse=1e-3)
     on, off = plan(s), plan(s.replace(window=False))
-    text = deck.input_text(on, deck.layout(on))
+    text = script.input_text(on, layouts.layout(on))
     assert "neigh_modify    exclude group resting resting" in text
-    assert text.count("\nrun ") == sum(len(seg) for seg in deck.runs(on)) > len(on.schedule.segment_ends)
-    assert "exclude group" not in deck.input_text(off, deck.layout(off))
+    assert text.count("\nrun ") == sum(len(seg) for seg in script.runs(on)) > len(on.schedule.segment_ends)
+    assert "exclude group" not in script.input_text(off, layouts.layout(off))
     a = registry.get("lammps").run(on, tmp_path / "on")
     b = registry.get("lammps").run(off, tmp_path / "off")
     assert a.atom_steps == window.atom_steps(window.blocks(on)) < 0.8 * b.atom_steps
-    floor = crosscheck.rounding_floor(on, deck.layout(on))
+    floor = precision.rounding_floor(on, layouts.layout(on))
     assert np.abs(a.trajectory.velocity - b.trajectory.velocity).max() <= 2.0 * floor
     assert np.abs(a.trajectory.snapshot_velocity - b.trajectory.snapshot_velocity).max() <= 2.0 * floor
     # every snapshot of every run was written once, in order
@@ -41,11 +45,11 @@ def test_windowed_run_passes_its_crosscheck_and_energy_record(tmp_path):
     grown window adds resting pairs to LAMMPS's tally, conserves energy; the
     cross-check passes against the reference on the same blocks."""
     s = Scene(grains=600, v_impulse=1e-2)
-    rec = pipeline.run_scene(s, tmp_path / "run")
+    rec = pipeline.run(s, tmp_path / "run")
     assert rec.status == "ok", rec.message
     assert rec.crosscheck["status"] == "passed"
-    steps, totals, _ = lammps.read_log(tmp_path / "run" / deck.LOG)
-    assert list(steps) == [0, *(r.end for seg in deck.runs(plan(s)) for r in seg)]
+    steps, totals, _ = lammps_log.read_log(tmp_path / "run" / names.LOG)
+    assert list(steps) == [0, *(r.end for seg in script.runs(plan(s)) for r in seg)]
     lammps_energy = json.loads((tmp_path / "run" / "scene.json").read_text())["energy"]["lammps"]
     assert lammps_energy["status"] == "passed"
     assert lammps_energy["checks"] == len(steps)

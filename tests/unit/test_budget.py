@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from granchain.analysis import observables
-from granchain.engines import deck, reference
+from granchain.engines import reference
 from granchain.model import budget
 from granchain.model.plan import plan
 from granchain.model.scene import Scene
+from granchain.model import layout as layouts
 
 
 def _peaks(scene, scheme="verlet"):
@@ -29,13 +30,13 @@ def _peak_error(pk, ref):
 
 
 def _table_length(scene):
-    return deck.layout(plan(scene)).table_length
+    return layouts.layout(plan(scene)).table_length
 
 
 def test_shares_add_up_and_the_default_scene_is_within_budget():
     assert sum(budget.SHARES.values()) == pytest.approx(1.0)
     pl = plan(Scene())
-    b = pl.budget.record(deck.layout(pl).table_length, pl.bounds.signal_omega)
+    b = pl.budget.record(layouts.layout(pl).table_length, pl.bounds.signal_omega)
     assert b["tolerance"] == budget.TOLERANCE == 1e-4
     assert b["predicted"]["total"] <= b["tolerance"] * (1 + 1e-12)
     assert b["predicted"]["engine_allowance"] == pl.budget.crosscheck_tolerance

@@ -2,14 +2,19 @@ import numpy as np
 import pytest
 
 from granchain import store
-from granchain.engines import deck, dumps
 from granchain.model.plan import plan
 from granchain.model.scene import Scene
+from granchain.engines.lammps import deck
+from granchain.engines.lammps import dumps
+from granchain.engines.lammps import names
+from granchain.engines.lammps import script
+from granchain.engines.lammps import table
+from granchain.model import layout as layouts
 
 
 def _table(pl, lay):
-    text = deck.table_text(pl, lay).splitlines()
-    start = text.index(deck.TABLE_KEYWORD)
+    text = table.table_text(pl, lay).splitlines()
+    start = text.index(names.TABLE_KEYWORD)
     header = text[start + 1].split()
     rows = np.array([[float(x) for x in line.split()] for line in text[start + 3:]])
     return header, rows
@@ -18,7 +23,7 @@ def _table(pl, lay):
 @pytest.mark.parametrize("p", [1.0, 1.2, 1.5, 2.0, 3.0])
 def test_table_force_is_minus_energy_derivative(p):
     pl = plan(Scene(grains=300, p=p))
-    _, rows = _table(pl, deck.layout(pl))
+    _, rows = _table(pl, layouts.layout(pl))
     r, e, f = rows[:, 1], rows[:, 2], rows[:, 3]
     # knots are even in g = r^2: the centred difference dE/dg is second order,
     # off by dg^2/6 times the third derivative, and F = -dE/dr = -2 r dE/dg
@@ -33,7 +38,7 @@ def test_table_force_is_minus_energy_derivative(p):
 
 def test_table_is_zero_at_contact_and_spans_the_overlaps():
     pl = plan(Scene(grains=300))
-    lay = deck.layout(pl)
+    lay = layouts.layout(pl)
     header, rows = _table(pl, lay)
     assert rows[-1, 1] == lay.diameter and rows[-1, 2] == 0.0 and rows[-1, 3] == 0.0
     assert lay.diameter - rows[0, 1] == pytest.approx(pl.bounds.max_overlap, rel=1e-12)
@@ -47,7 +52,7 @@ def test_table_and_coordinates_are_the_c_library_pow(p):
     by value, not NumPy's vectorised routine (whose last bit depends on AVX-512)."""
     import math
     pl = plan(Scene(grains=300, p=p))
-    lay = deck.layout(pl)
+    lay = layouts.layout(pl)
     _, rows = _table(pl, lay)
     delta = lay.diameter - rows[:, 1]
     eta = lay.classes[0]
@@ -60,14 +65,14 @@ def test_table_and_coordinates_are_the_c_library_pow(p):
 def test_deck_is_pure_and_round_trips():
     s = Scene(grains=120)
     pl = plan(s)
-    lay = deck.layout(pl)
+    lay = layouts.layout(pl)
     a, b = deck.build(pl), deck.build(pl)
     assert a == b
-    data = a[deck.DATA].splitlines()
+    data = a[names.DATA].splitlines()
     atoms = data[data.index("Atoms # atomic") + 2:]
     z = np.array([float(line.split()[4]) for line in atoms])
     assert np.array_equal(z, lay.positions)     # 17 digits read back to the same doubles
-    inp = a[deck.INPUT]
+    inp = a[names.INPUT]
     assert f"pair_style      table spline {lay.table_length}" in inp
     assert f"addforce 0.0 0.0 {s.mass * s.gravity!r}" in inp
     assert f"velocity        top set 0.0 0.0 {s.v_impulse!r} units box" in inp
@@ -82,17 +87,17 @@ def test_segments_cover_the_run_and_its_samples():
     assert ends[-1] == pl.steps and all(e % every == 0 for e in ends[:-1])
     steps = np.concatenate([dumps.expected_probe_steps(pl, k) for k in range(len(ends))])
     assert np.array_equal(steps, np.arange(0, pl.steps + 1, every))
-    snaps = sum(deck.segment_snapshots(pl), [])
+    snaps = sum(script.segment_snapshots(pl), [])
     assert snaps == [int(x) for x in pl.schedule.snapshot_steps]
 
 
 def test_types_cycle_and_exclusions_cover_non_neighbours():
     pl = plan(Scene(grains=50))
-    lay = deck.layout(pl)
+    lay = layouts.layout(pl)
     k = lay.types
-    types = [deck.grain_type(pl, lay, i) for i in range(1, pl.grains + 2)]
+    types = list(lay.atom_types)                     # atoms 1..N+1, the floor's last
     assert types[-1] == k + 1
-    excluded = set(deck.exclusions(pl, lay))
+    excluded = set(script.exclusions(pl, lay))
     for n in range(1, pl.grains):            # neighbours interact
         pair = tuple(sorted((types[n - 1], types[n])))
         assert pair not in excluded

@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 from granchain import Scene, plan
-from granchain.engines import deck, kernels, reference
+from granchain.engines import reference
 from granchain.model import window
+from granchain.engines.reference import kernels
 
 pytestmark = [pytest.mark.unit,
               pytest.mark.skipif(not kernels.available, reason="numba is not installed")]
@@ -77,7 +78,7 @@ def test_window_is_bit_identical_from_the_exact_equilibrium(kernel):
     steps = pl.steps
     full = _from_rest(pl, kernel)
     reference.integrate(full, steps, lambda *a: None, [steps])
-    for blocks in (window.blocks(pl, window.REFERENCE_EVERY), deck.deck_blocks(pl)):
+    for blocks in (window.blocks(pl, window.REFERENCE_EVERY), window.engine_blocks(pl)):
         win = _from_rest(pl, kernel)
         done = reference.integrate(win, steps, lambda *a: None, [steps], blocks)
         assert np.array_equal(full.psi, win.psi) and np.array_equal(full.v, win.v)
@@ -92,7 +93,7 @@ def test_window_from_the_decks_start_differs_by_its_rounding_only():
     LAMMPS's noise floor (1e-10)."""
     pl = plan(Scene(grains=600))
     full = reference.run(pl)
-    win = reference.run(pl, window=deck.deck_blocks(pl))
+    win = reference.run(pl, window=window.engine_blocks(pl))
     assert 0.0 < np.abs(full.trajectory.velocity - win.trajectory.velocity).max() < 1e-11
 
 
@@ -122,7 +123,7 @@ def test_guard_on_the_window_sees_the_whole_chains_energy():
     to the rounding of a sum over the chain (1e-12 of the impulse's energy)."""
     from granchain.engines.guard import Guard
     pl = plan(Scene(grains=600))
-    blocks = deck.deck_blocks(pl)
+    blocks = window.engine_blocks(pl)
     state = reference.start([pl], "verlet", pl.dt)
     guard = Guard(pl, state.psi[0], state.v[0])
     mid = blocks[len(blocks) // 2][0]

@@ -221,7 +221,7 @@ def test_deep_limit_refuses_what_does_not_decay():
 # -- the study's plans ------------------------------------------------------------
 
 def test_crossings_interpolate_in_log_depth():
-    from granchain.jobs.asymptotics import crossings
+    from granchain.jobs.asymptotics.statements import crossings
     got = crossings(np.array([1.0, 10.0, 100.0]), np.array([0.0, 1.0, 0.0]), 0.5)
     assert got == pytest.approx([math.sqrt(10.0), math.sqrt(1000.0)])
     assert crossings(np.array([1.0, 10.0]), np.array([0.0, 0.1]), 0.5) == []

@@ -14,10 +14,10 @@ import pytest
 
 import granchain
 from granchain import InputError, Scene, plan
-from granchain.engines import deck
 from granchain.model.chain import Chain, Segment
 from granchain.model.materials import BUILT_IN
 from granchain.model.plan import chain_length
+from granchain.model import layout as layouts
 
 STEEL = Chain(segments=(Segment(count=40, diameter=8e-3, material=BUILT_IN["steel"]),))
 
@@ -131,8 +131,8 @@ def test_the_plan_groups_what_the_run_follows():
                                rtol=1e-15)
     assert pl.schedule.probe_grains[-1] == pl.schedule.measured_depth
     assert pl.schedule.segment_ends[-1] == pl.steps
-    lay = deck.layout(pl)                              # the deck's geometry is the deck's
-    assert lay.diameter < pl.scene.diameter and lay.types == deck.COMPACT_TYPES
+    lay = layouts.layout(pl)                              # the deck's geometry is the deck's
+    assert lay.diameter < pl.scene.diameter and lay.types == layouts.COMPACT_TYPES
 
 
 def test_the_top_level_api():

@@ -3,10 +3,11 @@ import math
 import numpy as np
 import pytest
 
-from granchain.engines import deck, reference
+from granchain.engines import reference
 from granchain.model import contact
 from granchain.model.plan import plan
 from granchain.model.scene import Scene
+from granchain.model import layout as layouts
 
 
 def _collide(p, v0=1.0, eta=5657.0, m=1.0, steps_per_contact=4000):
@@ -103,8 +104,8 @@ def test_without_forces_only_the_force_is_missing():
     assert np.array_equal(on.snapshot_velocity, off.snapshot_velocity)
     assert "force" not in off.probes_npz()
     pl = plan(s.replace(forces=False))
-    assert np.array_equal(deck.sensor_atoms(pl), np.unique(pl.statics.index(pl.schedule.probe_grains) + 1))
-    assert len(deck.sensor_atoms(plan(s))) > 2 * len(deck.sensor_atoms(pl))
+    assert np.array_equal(layouts.sensor_atoms(pl), np.unique(pl.statics.index(pl.schedule.probe_grains) + 1))
+    assert len(layouts.sensor_atoms(plan(s))) > 2 * len(layouts.sensor_atoms(pl))
 
 
 def _final_error(scheme, k, ref, scene, T):

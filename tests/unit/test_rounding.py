@@ -7,29 +7,30 @@ import pytest
 
 from granchain import Scene, cli, plan, run
 from granchain.analysis import crosscheck
-from granchain.engines import deck
 from granchain.engines.trajectory import Trajectory
 from granchain.errors import InputError
 from granchain.jobs import paper
-from granchain.model.plan import peak_estimate, smallest_peak
+from granchain.model.precision import peak_estimate, smallest_peak
 from granchain.record import RunRecord
+from granchain.model import layout as layouts
+from granchain.model import precision
 
 BRIEF = dict(grains=10_000, v_impulse=1e-5)   # a new user's long, weak chain
 
 
 def test_rms_ulp_is_the_spacing_of_a_constant_coordinate():
-    assert crosscheck.rms_ulp(np.full(7, 600.0)) == np.spacing(600.0)
+    assert precision.rms_ulp(np.full(7, 600.0)) == np.spacing(600.0)
     # centred coordinates round less than coordinates from the top, by a binade or more
     z = np.linspace(0.0, 1000.0, 1001)
-    assert crosscheck.rms_ulp(z - 500.0) <= 0.51 * crosscheck.rms_ulp(z)   # half: one binade
+    assert precision.rms_ulp(z - 500.0) <= 0.51 * precision.rms_ulp(z)   # half: one binade
 
 
 def test_compact_types_keep_second_neighbours_apart():
     """Grains K - 1 apart are at least (K - 1)(D0' - max_overlap) apart; that must
     exceed the cutoff plus skin (D0' + skin), the layout's safety argument."""
-    c, k = deck.COMPACT_DIAMETER, deck.COMPACT_TYPES
-    assert (k - 1) * (c - 1.0) > c + deck.COMPACT_SKIN
-    assert (k - 2) * (c - 1.0) <= c + deck.COMPACT_SKIN + 1e-12   # and no more types than that
+    c, k = layouts.COMPACT_DIAMETER, layouts.COMPACT_TYPES
+    assert (k - 1) * (c - 1.0) > c + layouts.COMPACT_SKIN
+    assert (k - 2) * (c - 1.0) <= c + layouts.COMPACT_SKIN + 1e-12   # and no more types than that
 
 
 @pytest.mark.parametrize("p, h, measured", [
@@ -51,28 +52,28 @@ def test_smallest_peak_is_the_deepest_probes():
 def test_default_scene_is_resolved():
     """The default chain's floor over its weakest probe stays below LAMMPS's share."""
     pl = plan(Scene())
-    assert crosscheck.predicted_resolution(pl, deck.layout(pl)) < pl.budget.crosscheck_tolerance
-    assert crosscheck.refuse_unresolvable(pl, deck.layout(pl)) is not None
+    assert precision.predicted_resolution(pl, layouts.layout(pl)) < pl.budget.crosscheck_tolerance
+    assert precision.check(pl, layouts.layout(pl)) is not None
 
 
 def test_long_weak_chain_is_refused_with_the_ways_out():
     pl = plan(Scene(**BRIEF))
-    lay = deck.layout(pl)
-    predicted = crosscheck.predicted_resolution(pl, lay)
+    lay = layouts.layout(pl)
+    predicted = precision.predicted_resolution(pl, lay)
     assert predicted > 1e3 * pl.budget.crosscheck_tolerance
     with pytest.raises(InputError) as err:
-        crosscheck.refuse_unresolvable(pl, lay)
+        precision.check(pl, lay)
     text = err.value.allowed
     for way in ("engine=reference", "tolerance=", "shorter chain", "accept_precision="):
         assert way in text
     # the advised precision suffices, a smaller one does not
     advised = float(text.split("accept_precision=")[1].split()[0])
-    assert crosscheck.refuse_unresolvable(pl, lay, advised) == pytest.approx(predicted)
+    assert precision.check(pl, lay, advised) == pytest.approx(predicted)
     with pytest.raises(InputError):
-        crosscheck.refuse_unresolvable(pl, lay, 0.5 * predicted)
+        precision.check(pl, lay, 0.5 * predicted)
     # the reference alone has no rounding to refuse
     ref = plan(Scene(**BRIEF, engine="reference"))
-    assert crosscheck.refuse_unresolvable(ref, deck.layout(ref)) is None
+    assert precision.check(ref, layouts.layout(ref)) is None
 
 
 def test_library_run_refuses_before_writing(tmp_path):
@@ -140,10 +141,10 @@ def test_no_canonical_scene_is_refused(figures):
     alone = []
     for s in figures.scenes():
         pl = plan(s)
-        lay = deck.layout(pl)
+        lay = layouts.layout(pl)
         if s.engine == "reference":
             alone.append((s.p, s.v_impulse))
-            assert crosscheck.predicted_resolution(pl, lay) > pl.budget.crosscheck_tolerance
+            assert precision.predicted_resolution(pl, lay) > pl.budget.crosscheck_tolerance
         else:
-            crosscheck.refuse_unresolvable(pl, lay)
+            precision.check(pl, lay)
     assert alone == ([(1.1, 1e-3)] if figures is paper.FULL else [])

@@ -3,10 +3,10 @@ import math
 import numpy as np
 import pytest
 
-from granchain.engines import deck
 from granchain.errors import InputError
 from granchain.model.plan import plan
 from granchain.model.scene import Scene
+from granchain.model import layout as layouts
 
 
 def test_static_overlaps_follow_eq4():
@@ -21,7 +21,7 @@ def test_static_overlaps_follow_eq4():
 def test_deck_geometry_keeps_every_overlap():
     # the compact deck shifts grains, never overlaps: D0' - gap = delta0 to rounding of coordinates
     pl = plan(Scene(grains=3000))
-    lay = deck.layout(pl)
+    lay = layouts.layout(pl)
     gaps = np.diff(lay.positions)
     ulp = np.spacing(np.abs(lay.positions).max())
     np.testing.assert_allclose(lay.diameter - gaps, pl.statics.overlaps, rtol=0, atol=2 * ulp)
@@ -30,7 +30,7 @@ def test_deck_geometry_keeps_every_overlap():
 
 def test_compact_deck_keeps_non_neighbours_apart():
     pl = plan(Scene(grains=3000, v_impulse=1.0))
-    lay = deck.layout(pl)
+    lay = layouts.layout(pl)
     k, d0 = lay.types, lay.diameter
     # nearest pair that the exclusions let interact beyond a contact: k - 1 grains apart
     closest = (k - 1) * (d0 - pl.bounds.max_overlap)

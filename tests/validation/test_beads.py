@@ -19,10 +19,12 @@ import granchain
 from granchain import Scene, plan
 from granchain.engines import reference
 from granchain.jobs import run as pipeline
-from granchain.model import inputs, theory
+from granchain import inputs
+from granchain.model import theory
 from granchain.model.chain import Chain, Segment, hertz_eta, sphere_mass
 from granchain.model.materials import BUILT_IN
 from granchain.model.units import PROGRAM
+from granchain.engines.lammps import granular
 
 pytestmark = pytest.mark.lammps
 SCENES = __import__("pathlib").Path(__file__).resolve().parents[2] / "docs" / "scenes"
@@ -95,7 +97,7 @@ def test_a_bead_bounces_off_a_brass_floor_as_hertz_says(tmp_path, pair):
     m = sphere_mass(8e-3, STEEL)
     _, t_c = hertz(m, 4e-3, STEEL, None, None, BRASS, 0.5)
     scene = Scene.beads(chain, gravity=0.0, v_impulse=0.5, duration=3 * t_c, pair=pair)
-    rec = pipeline.run_scene(scene, tmp_path / "bounce")
+    rec = pipeline.run(scene, tmp_path / "bounce")
     assert rec.ok, rec.message
     assert rec.crosscheck["status"] == "passed" and rec.crosscheck["max_rel_velocity_diff"] > 0
     t, force, vz = (rec.probes[k] for k in ("time", "force", "velocity"))
@@ -115,7 +117,7 @@ def test_the_horizontal_steel_chain_carries_nesterenkos_solitary_wave(tmp_path):
     below Nesterenko's long-wave V_s = c0**(4/5) v_m**(1/5), c0 = sqrt(8E / (5 pi
     rho (1 - nu**2))): the discrete chain's deviation is measured, 0.992."""
     chain = Chain(segments=(Segment(count=200, diameter=8e-3, material=STEEL),))
-    rec = pipeline.run_scene(Scene.beads(chain, gravity=0.0, v_impulse=0.2), tmp_path / "sw")
+    rec = pipeline.run(Scene.beads(chain, gravity=0.0, v_impulse=0.2), tmp_path / "sw")
     assert rec.ok, rec.message
     peaks = np.genfromtxt(rec.out / "peaks.csv", delimiter=",", names=True)
     deep = (peaks["depth"] >= 40) & np.isfinite(peaks["v_peak"])
@@ -137,7 +139,7 @@ def test_a_precompressed_chain_carries_sound_at_the_linearised_speed(tmp_path):
     depths 250 and 420 is within 1 % of c, closer to it than between 100 and 250."""
     f0, d = 20.0, 8e-3
     chain = Chain(segments=(Segment(count=500, diameter=d, material=STEEL),))
-    rec = pipeline.run_scene(Scene.beads(chain, gravity=0.0, v_impulse=1e-4, precompression=f0,
+    rec = pipeline.run(Scene.beads(chain, gravity=0.0, v_impulse=1e-4, precompression=f0,
                                          depth=420), tmp_path / "sound")
     assert rec.ok, rec.message
     eta, m = hertz_eta(d / 2, STEEL, d / 2, STEEL), sphere_mass(d, STEEL)
@@ -164,7 +166,7 @@ def test_the_mixed_chain_agrees_in_every_engine(tmp_path, pair):
     granular Hertz contact and the reference agree within the error budget's
     engine share (3.5e-5)."""
     scene = inputs.load_file(SCENES / "mixed.toml", overrides={"pair": pair})
-    rec = pipeline.run_scene(scene, tmp_path / pair)
+    rec = pipeline.run(scene, tmp_path / pair)
     assert rec.ok, rec.message
     cc = rec.crosscheck
     assert cc["status"] == "passed" and cc["tolerance"] == pytest.approx(3.5e-5)
@@ -175,18 +177,17 @@ def test_the_mixed_chain_agrees_in_every_engine(tmp_path, pair):
 def test_a_granular_deck_with_a_wrong_modulus_fails_its_crosscheck(tmp_path, monkeypatch):
     """The check can fail: the granular deck written with the floor's wall 1 %
     too stiff puts LAMMPS beyond the tolerance."""
-    from granchain.engines import granular
     real = granular.input_text
 
-    def stiffer(plan, lay):
-        text = real(plan, lay)
+    def stiffer(plan, lay, folder=None):
+        text = real(plan, lay, folder)
         line = next(ln for ln in text.splitlines() if "wall/gran" in ln)
         e_wall = line.split()[6]
         return text.replace(line, line.replace(e_wall, repr(float(e_wall) * 1.01)))
 
     monkeypatch.setattr(granular, "input_text", stiffer)
     chain = Chain(segments=(Segment(count=20, diameter=8e-3, material=STEEL),), floor=BRASS)
-    rec = pipeline.run_scene(Scene.beads(chain, v_impulse=0.1, pair="granular"), tmp_path / "w")
+    rec = pipeline.run(Scene.beads(chain, v_impulse=0.1, pair="granular"), tmp_path / "w")
     assert rec.status == "crosscheck_failed" and rec.crosscheck["max_rel_velocity_diff"] > 3.5e-5
 
 
@@ -199,8 +200,8 @@ def test_the_papers_chain_in_si_gives_the_same_exponents(tmp_path):
     si = Scene(units="si", grains=400, mass=u.mass, diameter=100 * u.length,
                eta=5657.0 * u.scale_p(1.5), gravity=u.acceleration, v_impulse=1e-3 * u.velocity)
     assert plan(si).steps == plan(prog).steps and plan(si).dt == pytest.approx(plan(prog).dt, rel=1e-12)
-    a = pipeline.run_scene(prog, tmp_path / "prog")
-    b = pipeline.run_scene(si, tmp_path / "si")
+    a = pipeline.run(prog, tmp_path / "prog")
+    b = pipeline.run(si, tmp_path / "si")
     assert a.ok and b.ok
     for q, fa in a.exponents.items():
         assert b.exponents[q]["exponent"] == pytest.approx(fa["exponent"], abs=1e-9), q
@@ -212,7 +213,7 @@ def test_the_papers_chain_in_si_gives_the_same_exponents(tmp_path):
 
 @pytest.mark.parametrize("name", ["steel", "dimer", "tapered", "impurity", "striker"])
 def test_every_example_scene_file_runs_and_crosschecks(tmp_path, name):
-    rec = pipeline.run_scene(inputs.load_file(SCENES / f"{name}.toml"), tmp_path / name)
+    rec = pipeline.run(inputs.load_file(SCENES / f"{name}.toml"), tmp_path / name)
     assert rec.ok and rec.crosscheck["status"] == "passed", rec.message
     assert rec.crosscheck["max_rel_velocity_diff"] <= 3.5e-5
 
@@ -238,10 +239,11 @@ def test_what_the_papers_program_units_describe():
 @pytest.mark.unit
 def test_a_users_material_wins_over_an_alias(tmp_path):
     """A materials.toml entry named like an alias (glass) is the one looked up."""
+    from granchain.inputs.materials import load
     from granchain.model import materials
     (tmp_path / "m.toml").write_text('[glass]\nyoung_modulus = "62 GPa"\npoisson = 0.2\n'
                                      'density = "2.2 g/cm^3"\n')
-    table = materials.load(tmp_path / "m.toml")
+    table = load(tmp_path / "m.toml")
     assert materials.lookup("glass", table).young_modulus == 62e9
     assert materials.lookup("Soda-Lime Glass", table).young_modulus == 69e9
     assert materials.lookup("aluminum", table).name == "aluminium"

@@ -20,18 +20,25 @@ import pytest
 from scipy.special import gamma, jv
 
 from granchain.analysis import crosscheck, fits, observables
-from granchain.engines import deck, lammps, reference
+from granchain.engines import reference
 from granchain.errors import InputError
 from granchain.jobs import run as job
 from granchain.model import budget, contact, energy, theory
 from granchain.model.plan import MAX_OVERLAP_FRACTION, Plan, plan
 from granchain.model.scene import Scene
+from granchain.engines.lammps import log as lammps_log
+from granchain.engines.lammps import names
+from granchain.engines.lammps import script
+from granchain.engines.lammps import table
+from granchain.engines.lammps import text
+from granchain.model import layout as layouts
+from granchain.model import precision
 
 
 def run(scene: Scene | Plan, out, accept_precision=None):
-    """``jobs.run.run_scene``; returns (record, LAMMPS trajectory, reference
+    """``jobs.run.run``; returns (record, LAMMPS trajectory, reference
     trajectory), the two as the cross-check compared them (at the plan's
-    rounding floor, ``crosscheck.rounding_floor``, which run_scene passes)."""
+    rounding floor, ``precision.rounding_floor``, which the run passes)."""
     seen = {}
     original = crosscheck.compare
 
@@ -41,7 +48,7 @@ def run(scene: Scene | Plan, out, accept_precision=None):
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(crosscheck, "compare", compare)
-        rec = job.run_scene(scene, out, accept_precision=accept_precision)
+        rec = job.run(job.prepare(scene, accept_precision), out)
     return rec, seen["lammps"], seen["ref"]
 
 
@@ -61,16 +68,16 @@ def verlet_frequency(omega, dt):
 def test_open_contact_carries_no_force():
     s = Scene(p=1.5, grains=100, v_impulse=10.0)
     pl = plan(s)
-    lay = deck.layout(pl)
+    lay = layouts.layout(pl)
     assert np.all(contact.force([-1.0, -1e-12, 0.0], s.eta, s.p) == 0.0)
     assert np.all(contact.energy([-1.0, 0.0], s.eta, s.p) == 0.0)
     # the deck: the pair is cut off at contact, where the table's force and energy are zero
     d0 = lay.diameter
-    r, e, f = deck.table_rows(pl, lay)
+    r, e, f = table.table_rows(pl, lay)
     assert r[-1] == d0 and f[-1] == 0.0 and e[-1] == 0.0 and np.all(f[:-1] > 0.0)
-    pair = [line.split() for line in deck.input_text(pl, lay).splitlines()
+    pair = [line.split() for line in script.input_text(pl, lay).splitlines()
             if line.startswith("pair_coeff")]
-    assert pair == [["pair_coeff", "*", "*", deck.TABLE, deck.TABLE_KEYWORD, deck.fmt(d0)]]
+    assert pair == [["pair_coeff", "*", "*", names.TABLE, names.TABLE_KEYWORD, text.fmt(d0)]]
     # the reference: with the top contact stretched open, grain 1 feels its weight alone
     psi = np.zeros(pl.grains)
     psi[1:] = pl.statics.overlaps[0] + 0.1
@@ -266,8 +273,8 @@ def test_p3_crosscheck_and_energy(tmp_path, v_impulse):
     rec, _, _ = run(pl, tmp_path / "p3")
     cc = rec.crosscheck
     assert cc["status"] == "passed"
-    steps, total, magnitude = lammps.read_log(rec.out / deck.LOG)[:3]
-    assert list(steps) == [0, *(r.end for segment in deck.runs(pl) for r in segment)]
+    steps, total, magnitude = lammps_log.read_log(rec.out / names.LOG)[:3]
+    assert list(steps) == [0, *(r.end for segment in script.runs(pl) for r in segment)]
     e_imp = energy.impulse_energy(pl)
     bound = (2.0 * math.pi / pl.bounds.top_period * pl.dt) ** 2 / 4.0
     rounding = 16.0 * np.finfo(float).eps * float(np.max(magnitude)) / e_imp
@@ -318,7 +325,7 @@ def test_weakest_impulse_is_resolved_to_the_rounding_floor(weakest):
     as good as at 1e-3.
     """
     pl, rec, lmp, ref = weakest[1e-6]
-    floor = crosscheck.rounding_floor(pl, deck.layout(pl))
+    floor = precision.rounding_floor(pl, layouts.layout(pl))
     check = json.loads((rec.out / "crosscheck.json").read_text())
     # the floor exceeds the tolerance at the weakest probe: unresolved, never passed
     assert check["status"] == "unresolved" and check["noise_floor"] == pytest.approx(floor)
@@ -353,7 +360,7 @@ def test_weakest_impulse_exponents(weakest):
     1.7e-4 (width), all below the fits' own stderr.
     """
     pl, rec, lmp, ref = weakest[1e-6]
-    floor = crosscheck.rounding_floor(pl, deck.layout(pl))
+    floor = precision.rounding_floor(pl, layouts.layout(pl))
     peaks = observables.measure_probes(ref.time, ref.grain, ref.velocity, ref.displacement,
                                        pl.scene.v_impulse)
     ref_fit = fits.fit_peaks(peaks, pl)["velocity"]

@@ -17,7 +17,7 @@ EXPECTED = {"velocity": (-0.25, 0.005), "speed": (1 / 6, 0.005),
 
 @pytest.fixture(scope="module")
 def default_run(tmp_path_factory):
-    rec = pipeline.run_scene(Scene(), tmp_path_factory.mktemp("default") / "weak")
+    rec = pipeline.run(Scene(), tmp_path_factory.mktemp("default") / "weak")
     assert rec.status == "ok", rec.message      # a failed run used to raise here
     return rec
 

@@ -9,21 +9,17 @@ The library in four calls::
     record = granchain.run(scene, out="runs/demo")         # the run, published whole
     record.status, record.exponents["velocity"]["exponent"], record.probes["velocity"]
 
-``run`` never changes matplotlib's backend and starts no process, so it is safe
-in a notebook. The command line (``granchain --help``) is a thin layer over it.
+``run`` never changes matplotlib's backend, the working directory or the
+environment, and starts no process, so it is safe in a notebook or a thread;
+LAMMPS runs in a worker thread of its own, stopped if the run is interrupted.
+The command line (``granchain --help``) is a thin layer over it.
 """
 
-from importlib.metadata import PackageNotFoundError, version as _version
-
-try:
-    __version__ = _version("granchain")
-except PackageNotFoundError:   # imported from a source tree that was never installed
-    __version__ = "0+unknown"
-
-from .errors import EngineError, InputError, StabilityError  # noqa: E402
-from .model.plan import Plan, plan  # noqa: E402
-from .model.scene import Scene  # noqa: E402
-from .record import RunRecord  # noqa: E402
+from .errors import EngineError, InputError, StabilityError
+from .model.plan import Plan, plan
+from .model.scene import Scene
+from .record import RunRecord
+from .version import __version__
 
 
 def run(scene: Scene, out="granchain-run", progress=None,
@@ -36,9 +32,9 @@ def run(scene: Scene, out="granchain-run", progress=None,
     on a long chain or under a weak impulse), unless ``accept_precision`` is at
     least the precision predicted: the run then reports its cross-check as
     ``unresolved``. ``progress``: a callable taking one line of text, or None."""
-    from .jobs.run import run_scene
-    return run_scene(scene, out, progress=progress or (lambda msg: None),
-                     accept_precision=accept_precision)
+    from .jobs import run as one_run
+    return one_run.run(one_run.prepare(scene, accept_precision), out,
+                       progress=progress or (lambda msg: None))
 
 
 __all__ = ["Scene", "Plan", "plan", "run", "RunRecord", "InputError", "EngineError",

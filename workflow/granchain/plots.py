@@ -211,3 +211,13 @@ def energy_drift(drift):
                      f"{first['grains']} grains, dt = {first['timestep']:.3g}", fontsize="medium")
         ax.legend(fontsize="x-small", framealpha=0.8, loc="best")
     return axes
+
+
+def publish(path, draw):
+    """A figure written whole and durably into ``path``: ``draw(tmp)`` saves it
+    under a unique temporary name beside ``path`` (a ``.png`` one), which is
+    fsynced and renamed over ``path`` (``store.new_file``); returns what
+    ``draw`` returns."""
+    from . import store
+    with store.new_file(path, suffix=".tmp.png") as tmp:
+        return draw(tmp)

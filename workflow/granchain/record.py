@@ -16,19 +16,26 @@
 A record writes itself into its run folder as ``record.json`` and loads from
 there (``RunRecord.load``); sweeps, the paper's tables and the CLI read records,
 not dictionaries. ``probes`` holds the probe arrays of ``probes.npz`` (loaded on
-demand from a stored record); they are not part of ``record.json``.
+demand from a stored record); they are not part of ``record.json``. A run's
+``scene.json`` is the record too, with its provenance (``write_scene``): the
+record assembles it, and nothing else does.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import platform
+import resource
+import subprocess
 from pathlib import Path
 
 import numpy as np
 
 from . import store
-from .engines import deck as _deck
+from .engines.lammps import names as _names
+from .model import layout as _layout
+from .version import __version__
 
 STATUSES = ("ok", "crosscheck_failed", "unstable", "engine_error")
 # a cross-check's own status: ``passed`` (within the tolerance, which the floor
@@ -37,7 +44,16 @@ STATUSES = ("ok", "crosscheck_failed", "unstable", "engine_error")
 # vouches only for its ``resolution``), ``not run`` (the reference alone)
 CROSSCHECK_STATUSES = ("passed", "failed", "unresolved", "not run")
 FILE = "record.json"
+SCENE = "scene.json"
 PROBES = "probes.npz"
+# a run folder's files by role (``RunRecord.files``); what a run that measured holds
+RUN_FILES = {
+    "scene": SCENE, "probes": PROBES, "snapshots": "snapshots.npz", "peaks": "peaks.csv",
+    "fit": "fit.json", "crosscheck": "crosscheck.json", "log": _names.LOG,
+    "snapshots_png": "snapshots.png", "peaks_png": "peaks.png", "deck": _names.INPUT,
+    "record": FILE, "manifest": store.MANIFEST,
+}
+MEASURED = ("probes", "snapshots", "peaks", "fit", "crosscheck")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -53,7 +69,10 @@ class RunRecord:
     ``engine_s``, ``reference_s``, ``overhead_s``, ``total_s``,
     ``peak_memory_mb``. files: what the run folder holds, by role. failure: for
     a failed run, ``kind`` and ``message`` (and for ``unstable`` the guard's
-    ``engine``, ``cause``, ``step``, ``suggested_timestep``).
+    ``engine``, ``cause``, ``step``, ``suggested_timestep``). extra: what only
+    ``scene.json`` holds (``units``, ``versions``, ``git_commit``, and for a
+    run that measured ``reference`` and ``energy``), in that order; it is not
+    part of ``record.json`` and not read back by ``load``.
     """
 
     status: str
@@ -67,6 +86,7 @@ class RunRecord:
     files: dict = dataclasses.field(default_factory=dict)
     failure: dict | None = None
     probes: dict | None = dataclasses.field(default=None, compare=False, repr=False)
+    extra: dict = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     def __post_init__(self):
         if self.status not in STATUSES:
@@ -109,6 +129,26 @@ class RunRecord:
         """``folder/record.json``, atomically."""
         store.write_json(Path(folder) / FILE, self.to_json())
 
+    def scene_document(self) -> dict:
+        """``scene.json``: status (and, for a run that measured nothing, its
+        failure; a failed cross-check is in ``crosscheck.json``), inputs, derived
+        values, then ``extra`` with the timings after the provenance."""
+        doc = {"status": self.status}
+        if self.failure is not None and self.status in ("unstable", "engine_error"):
+            doc["failure"] = self.failure   # a run that measured nothing says why here
+        doc.update(inputs=self.inputs, derived=self.derived)
+        for key in ("units", "versions", "git_commit"):
+            if key in self.extra:
+                doc[key] = self.extra[key]
+        doc["timings"] = self.timings
+        doc.update({k: v for k, v in self.extra.items()
+                    if k not in ("units", "versions", "git_commit")})
+        return doc
+
+    def write_scene(self, folder) -> None:
+        """``folder/scene.json``, atomically."""
+        store.write_json(Path(folder) / SCENE, self.scene_document())
+
     @classmethod
     def load(cls, folder, probes: bool = True) -> "RunRecord":
         """The record stored in ``folder`` (raises OSError or ValueError if it is
@@ -131,10 +171,10 @@ class RunRecord:
 
 
 def derived(plan, lay) -> dict:
-    """Every value the plan (``model.plan``) and the deck's layout
-    (``engines.deck.layout``) chose, as a run records it in ``scene.json``."""
+    """Every value the plan (``model.plan``) and its layout (``model.layout``)
+    chose, as a run records it in ``scene.json``."""
     st, b, bu, sc = plan.statics, plan.bounds, plan.budget, plan.schedule
-    deck_record = _deck.record(plan, lay)
+    deck_record = _layout.record(plan, lay)
     return {
         "static_overlap_top": float(st.overlaps[0]),
         "static_overlap_floor": float(st.overlaps[-1]),
@@ -163,3 +203,60 @@ def derived(plan, lay) -> dict:
         "crosscheck_tolerance": bu.crosscheck_tolerance,
         "error_budget": bu.record(lay.table_length, b.signal_omega),
     }
+
+
+# -- provenance -----------------------------------------------------------------
+
+def git_commit() -> str | None:
+    """The commit of the code that runs (``-dirty`` with uncommitted changes), if in git."""
+    try:
+        here = Path(__file__).resolve().parent
+        res = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
+                             text=True, timeout=5)
+        if res.returncode == 0:
+            dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                                   cwd=here, capture_output=True, text=True, timeout=5).stdout.strip()
+            return res.stdout.strip() + ("-dirty" if dirty else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return None
+
+
+def versions(lammps_version: str | None) -> dict:
+    v = {"granchain": __version__, "python": platform.python_version(), "numpy": np.__version__}
+    try:
+        import MDAnalysis
+        v["MDAnalysis"] = MDAnalysis.__version__
+    except ImportError:
+        pass
+    if lammps_version:
+        v["lammps"] = lammps_version
+    return v
+
+
+def peak_memory_mb() -> float:
+    """Largest resident set of this process so far (LAMMPS runs inside it), in MiB."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def units_record(plan) -> dict:
+    """The unit of every output (``scene.json`` ``units``): SI for a physical
+    scene, the run's program units otherwise, with their scales."""
+    u = plan.statics.units
+    si = u.system == "si"
+    unit = {"time": "s" if si else "program time", "velocity": "m/s" if si else "program velocity",
+            "length": "m" if si else "program length", "force": "N" if si else "program force"}
+    return {**u.record(),
+            "derived": "the run's own units above (scene.json derived: steps, time step, overlaps)",
+            "columns": {
+        "probes.npz": {"time": unit["time"], "grain": "grain number (0 is a striker)",
+                       "velocity": unit["velocity"], "displacement": unit["length"],
+                       **({"force": unit["force"]} if plan.scene.forces else {})},
+        "snapshots.npz": {"time": unit["time"], "velocity": unit["velocity"]},
+        "peaks.csv": {"grain": "grain number", "depth": "grains", "v_peak": unit["velocity"],
+                      "t_peak": unit["time"], "a_peak": unit["length"], "t_arrival": unit["time"],
+                      "rise_time": unit["time"], "speed": f"grains per {unit['time']}",
+                      "width": "grains", "v_peak2": unit["velocity"], "a_peak2": unit["length"]},
+        "fit.json": {"exponent": "of depth in grains", "prefactor": "the quantity's unit"},
+        "crosscheck.json": {"max_abs_v": unit["velocity"], "max_abs_dv": unit["velocity"],
+                            "noise_floor": unit["velocity"], "others": "relative"}}}

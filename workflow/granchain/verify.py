@@ -32,19 +32,24 @@ from pathlib import Path
 import numpy as np
 
 from . import record, store
-from .analysis import fits
+from .analysis import fits, series
 from .errors import InputError
 
 # fit.json against a refit of peaks.csv: peaks.csv keeps every float to its last
 # bit (repr), so the refit repeats the same arithmetic; the margin only absorbs
 # a different summation order in another NumPy build.
 REFIT_RTOL = 1e-9
-PROBE_QUANTITIES = {"velocity": "v_peak", "displacement": "a_peak", "speed": "speed",
-                    "rise_time": "rise_time"}
-MEASURED = ("probes.npz", "snapshots.npz", "peaks.csv", "fit.json", "crosscheck.json")
-ALWAYS = ("scene.json", record.FILE)
-SWEEP_INDEX = ("sweep.json", "sweep.csv")    # jobs.sweep's INDEX_JSON, INDEX_CSV
-SCENES = "scenes"
+PROBE_QUANTITIES = {q: series.COLUMNS[q] for q in series.PROBE_QUANTITIES}
+FILES = record.RUN_FILES
+MEASURED = tuple(FILES[k] for k in record.MEASURED)
+ALWAYS = (FILES["scene"], FILES["record"])
+SCENES = "scenes"          # jobs.tasks.SCENES
+
+
+def _index_names() -> tuple[str, str]:
+    """A sweep folder's index files, ``sweep.json`` and ``sweep.csv`` (``jobs.sweep``)."""
+    from .jobs.sweep import INDEX_CSV, INDEX_JSON
+    return INDEX_JSON, INDEX_CSV
 
 
 def _close(a, b) -> bool:
@@ -84,11 +89,11 @@ def check_run(folder: Path) -> list[str]:
     found = [f"{store.MANIFEST}: no manifest (written before manifests, or not by granchain: "
              "damage unknown)"] if manifest is None else list(manifest)
     missing = {line.split(":")[0] for line in found if line.endswith(": missing")}
-    scene = _json(folder, "scene.json", found, missing)
-    rec = _json(folder, record.FILE, found, missing)
-    fit = _json(folder, "fit.json", found, missing)
-    check = _json(folder, "crosscheck.json", found, missing)
-    if not (folder / "scene.json").exists() and not (folder / record.FILE).exists():
+    scene = _json(folder, FILES["scene"], found, missing)
+    rec = _json(folder, FILES["record"], found, missing)
+    fit = _json(folder, FILES["fit"], found, missing)
+    check = _json(folder, FILES["crosscheck"], found, missing)
+    if not (folder / FILES["scene"]).exists() and not (folder / FILES["record"]).exists():
         return found          # a deck, a benchmark: its manifest is all there is to check
     status = (rec or {}).get("status") or (scene or {}).get("status")
     for name in ALWAYS:
@@ -110,14 +115,14 @@ def check_run(folder: Path) -> list[str]:
         if status in ("unstable", "engine_error") and there:
             found.append(f"{name}: present in a run with status {status!r}, which measured nothing")
     peaks = None
-    if (folder / "peaks.csv").exists():
+    if (folder / FILES["peaks"]).exists():
         try:
-            peaks = store.read_csv(folder / "peaks.csv")
+            peaks = store.read_csv(folder / FILES["peaks"])
             peaks["depth"]
         except (OSError, ValueError, KeyError) as exc:
             found.append(f"peaks.csv: does not read ({exc})")
             peaks = None
-    for name in ("probes.npz", "snapshots.npz"):
+    for name in (FILES["probes"], FILES["snapshots"]):
         if (folder / name).exists():
             try:
                 with np.load(folder / name) as z:
@@ -125,7 +130,7 @@ def check_run(folder: Path) -> list[str]:
             except Exception as exc:   # damage fails in the zip, the header or the data alike
                 found.append(f"{name}: does not read ({type(exc).__name__}: {exc})")
                 continue
-            if name == "probes.npz" and peaks is not None and "grain" in arrays and \
+            if name == FILES["probes"] and peaks is not None and "grain" in arrays and \
                     not np.array_equal(np.asarray(arrays["grain"], float), peaks["grain"]):
                 found.append("probes.npz: its grains are not those of peaks.csv")
     if fit is not None and peaks is not None:
@@ -171,34 +176,35 @@ def check_sweep(folder: Path) -> tuple[list[str], int]:
     folder = Path(folder)
     found = []
     index, table = {}, {}
+    index_json, index_csv = _index_names()
     try:
-        doc = json.loads((folder / SWEEP_INDEX[0]).read_text())
+        doc = json.loads((folder / index_json).read_text())
         index = {e["key"]: e for e in doc["scenes"]}
     except FileNotFoundError:
-        found.append(f"{SWEEP_INDEX[0]}: missing")
+        found.append(f"{index_json}: missing")
     except (OSError, ValueError, KeyError, TypeError) as exc:
-        found.append(f"{SWEEP_INDEX[0]}: does not read ({exc})")
+        found.append(f"{index_json}: does not read ({exc})")
     try:
-        raw = store.read_csv_rows(folder / SWEEP_INDEX[1])
+        raw = store.read_csv_rows(folder / index_csv)
         table = {r["key"]: r for r in raw}
     except FileNotFoundError:
-        found.append(f"{SWEEP_INDEX[1]}: missing")
+        found.append(f"{index_csv}: missing")
     except (OSError, ValueError, KeyError) as exc:
-        found.append(f"{SWEEP_INDEX[1]}: does not read ({exc})")
+        found.append(f"{index_csv}: does not read ({exc})")
     if index and table:
         for k in sorted(set(index) ^ set(table)):
-            where = SWEEP_INDEX[1] if k in index else SWEEP_INDEX[0]
+            where = index_csv if k in index else index_json
             found.append(f"{where}: lacks scene {k}, which the other index lists")
         for k in sorted(set(index) & set(table)):
             if index[k].get("status") != table[k].get("status"):
-                found.append(f"{SWEEP_INDEX[1]}: scene {k} has status {table[k].get('status')!r}, "
-                             f"{SWEEP_INDEX[0]} {index[k].get('status')!r}")
+                found.append(f"{index_csv}: scene {k} has status {table[k].get('status')!r}, "
+                             f"{index_json} {index[k].get('status')!r}")
             for q, f in (index[k].get("exponents") or {}).items():
                 cell = table[k].get(q)
                 value = (f or {}).get("exponent")
                 if cell is not None and not _close(float(cell) if cell else None, value):
-                    found.append(f"{SWEEP_INDEX[1]}: scene {k}'s {q} exponent is not "
-                                 f"{SWEEP_INDEX[0]}'s")
+                    found.append(f"{index_csv}: scene {k}'s {q} exponent is not "
+                                 f"{index_json}'s")
     scenes = folder / SCENES
     present = sorted(p for p in scenes.iterdir() if p.is_dir() and not p.name.startswith(".")) \
         if scenes.is_dir() else []
@@ -212,20 +218,20 @@ def check_sweep(folder: Path) -> tuple[list[str], int]:
         if e is None or e.get("status") != "ok":
             continue
         try:
-            rec = json.loads((run / record.FILE).read_text())
+            rec = json.loads((run / FILES['record']).read_text())
         except (OSError, ValueError):
             continue          # reported above
         if rec.get("status") != "ok":
-            found.append(f"{SWEEP_INDEX[0]}: scene {run.name} is ok in the index, "
+            found.append(f"{index_json}: scene {run.name} is ok in the index, "
                          f"{rec.get('status')!r} in its record")
         inputs = dict(rec.get("scene") or {})
         inputs.pop("derived", None)
         if e.get("inputs") != inputs:
-            found.append(f"{SWEEP_INDEX[0]}: scene {run.name}'s inputs are not its record's")
+            found.append(f"{index_json}: scene {run.name}'s inputs are not its record's")
         for q, f in (e.get("exponents") or {}).items():
             if not _same_fit(f, (rec.get("exponents") or {}).get(q),
                              ("exponent", "stderr", "systematic")):
-                found.append(f"{SWEEP_INDEX[0]}: scene {run.name}'s {q} exponent is not "
+                found.append(f"{index_json}: scene {run.name}'s {q} exponent is not "
                              f"its record's")
     return found, len(present)
 
@@ -237,9 +243,9 @@ def kind(folder: Path) -> str:
         raise InputError("DIR", str(folder), "no such folder")
     if not folder.is_dir():
         raise InputError("DIR", str(folder), "expected a run or sweep folder, and this is a file")
-    if (folder / SWEEP_INDEX[0]).exists() or (folder / SCENES).is_dir():
+    if (folder / _index_names()[0]).exists() or (folder / SCENES).is_dir():
         return "sweep"
-    if any((folder / n).exists() for n in (store.MANIFEST, store.MARKER, "scene.json", record.FILE)):
+    if any((folder / n).exists() for n in (store.MANIFEST, store.MARKER, FILES["scene"], FILES["record"])):
         return "run"
     raise InputError("DIR", str(folder), "is neither a run folder (manifest.json, scene.json) "
                                          "nor a sweep folder (sweep.json, scenes/)")

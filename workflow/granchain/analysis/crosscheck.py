@@ -12,105 +12,37 @@ the grain's coordinate; those errors add up like a random walk over the steps
 and spread along the chain, and a position error ``dx`` moves a velocity by
 ``omega dx``: the noise grows as ``omega u sqrt(steps)``, with ``u`` the rms
 ulp of the chain's coordinates, independent of the impulse
-(``rounding_floor(plan, lay)``, the floor to use for a plan's run).
+(``model.precision.rounding_floor(plan, lay)``, the floor to use for a plan's run).
 
 Each verdict records ``resolution``: the floor over the smallest reached
 probe's ``max|v_R|``, the smallest relative difference the check can resolve
 there. Where it exceeds the tolerance the check could not fail on a LAMMPS
 error of the tolerance's size: the verdict is then ``unresolved``, never
-``passed``. A plan whose predicted resolution (``predicted_resolution``: the
+``passed``. A plan whose predicted resolution (``model.precision``: the
 floor over the plan's estimate of the smallest peak a probe reaches,
-``model.plan.smallest_peak``) exceeds the cross-check's tolerance is refused
-before LAMMPS starts (``refuse_unresolvable``), unless the caller accepts that
-precision. A quiet chain (v_i = 0) is judged by the absolute difference
+``model.precision.smallest_peak``) exceeds the cross-check's tolerance is
+refused before LAMMPS starts (``model.precision.check``), unless the caller
+accepts that precision. A quiet chain (v_i = 0) is judged by the absolute difference
 against ``QUIET_TOLERANCE``.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .observables import REACH_FRACTION
 from ..engines.trajectory import Trajectory
+from ..model.precision import NOISE_FLOOR
 
 QUIET_TOLERANCE = 5e-7   # absolute velocity, as for a chain that must stay at rest
-NOISE_FLOOR = 1e-10      # absolute velocity: three times LAMMPS's measured rounding noise
-# max|v_L - v_R| over omega * u * sqrt(steps), u the rms ulp of the deck's
-# coordinates (granchain precision, results/asymptotics/lammps_precision.csv:
-# 1e3 to 1e5 grains, v_i 1e-6 to 1e-2, where rounding is all LAMMPS adds), and
-# the default scene (3000 grains, 1.6e5 steps) on decks of contact distance 1.5
-# to 1.05 x the largest overlap: 0.79 to 0.84); the floor allows 2.5 times that
-ROUNDING_GAIN = 2.0
 STATUSES = ("passed", "failed", "unresolved")
-
-
-def rms_ulp(positions) -> float:
-    """Root mean square of the ulp of each coordinate (``np.spacing``): the size
-    of the rounding of a position update, averaged over the chain."""
-    z = np.abs(np.asarray(positions, dtype=float))
-    return float(np.sqrt(np.mean(np.spacing(z) ** 2)))
-
-
-def rounding_floor(plan, lay) -> float:
-    """Bound on LAMMPS's absolute velocity noise in ``plan``'s run on the deck
-    ``lay`` (``engines.deck.layout``): ``ROUNDING_GAIN * omega * u *
-    sqrt(steps)``, with ``omega`` the stiffest contact the signal crosses
-    (``bounds.signal_omega``) and ``u`` the rms ulp of the deck's coordinates
-    (``rms_ulp``); never below ``NOISE_FLOOR``."""
-    noise = (ROUNDING_GAIN * plan.bounds.signal_omega * rms_ulp(lay.positions)
-             * math.sqrt(plan.steps))
-    return max(NOISE_FLOOR, noise)
-
-
-def predicted_resolution(plan, lay) -> float | None:
-    """The resolution the cross-check of ``plan``'s run on ``lay`` is predicted
-    to reach: ``rounding_floor`` over ``model.plan.smallest_peak`` (an estimate
-    from below of the smallest leading peak a probe sees, so the prediction
-    errs on the side of too large). None for a chain without an impulse."""
-    from ..model.plan import smallest_peak
-    peak = smallest_peak(plan)
-    return None if peak is None else rounding_floor(plan, lay) / peak
-
-
-def refuse_unresolvable(plan, lay, accept_precision: float | None = None) -> float | None:
-    """Refuse (InputError) a LAMMPS run whose cross-check could not fail: its
-    predicted resolution exceeds the cross-check's tolerance (LAMMPS's share
-    of the budget) and is more than ``accept_precision`` (None: accept
-    nothing beyond the tolerance). Returns the predicted resolution (None for
-    the reference alone or a chain without an impulse)."""
-    from ..errors import InputError
-    if plan.scene.engine != "lammps":
-        return None
-    predicted = predicted_resolution(plan, lay)
-    tolerance = plan.budget.crosscheck_tolerance
-    if predicted is None or predicted <= tolerance:
-        return predicted
-    if accept_precision is not None and predicted <= accept_precision:
-        return predicted
-    peak = predicted / rounding_floor(plan, lay)
-    enough = _round_up(predicted)
-    accepted = ("" if accept_precision is None
-                else f" (more than the accepted {accept_precision:.2g})")
-    raise InputError(
-        "engine", plan.scene.engine,
-        f"LAMMPS's rounding on {plan.grains} grains is predicted at {predicted:.2g} of the "
-        f"weakest probed peak{accepted}, beyond the cross-check's tolerance {tolerance:.2g} "
-        f"(floor {rounding_floor(plan, lay):.2g} over a peak of {1.0 / peak:.2g}), so the check "
-        f"could not fail; use engine=reference, a looser tolerance=X (its share 0.35 x X must "
-        f"reach {enough:.2g}), a shorter chain (grains=N), or accept_precision={enough:.2g} "
-        f"to run it with the cross-check reported unresolved")
-
-
-def _round_up(x: float) -> float:
-    """``x`` to two significant digits, rounded up (advice that must suffice)."""
-    e = math.floor(math.log10(x)) - 1
-    return math.ceil(x / 10.0 ** e - 1e-9) * 10.0 ** e
 
 
 def compare(lammps: Trajectory, ref: Trajectory, v_impulse: float, tolerance: float,
             noise_floor: float = NOISE_FLOOR) -> dict:
+    """The verdict on ``lammps`` against ``ref`` (same samples, the run's units):
+    ``status`` (``STATUSES``), the worst relative velocity difference and where,
+    the resolution, and every probe's figures (see the module)."""
     if lammps.velocity.shape != ref.velocity.shape or not np.allclose(lammps.time, ref.time):
         return {"status": "failed", "reason": "LAMMPS and reference sampled different times",
                 "max_rel_velocity_diff": None, "tolerance": tolerance}

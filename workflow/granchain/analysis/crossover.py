@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import series
+
 
 def local_exponent(h, y) -> tuple[np.ndarray, np.ndarray]:
     """(depth, d ln y / d ln h) from neighbouring points, at their geometric mean depth."""
@@ -35,9 +37,7 @@ def crossover_depth(depth, alpha, alpha_weak: float, fraction: float = 0.5) -> f
     if len(alpha) == 0 or not reached.any() or reached[0]:
         return float("nan")
     k = int(np.argmax(reached))
-    a0, a1 = alpha[k - 1], alpha[k]
-    x0, x1 = np.log(depth[k - 1]), np.log(depth[k])
-    return float(np.exp(x0 + (target - a0) / (a1 - a0) * (x1 - x0)))
+    return series.crossing(depth, alpha, k, target)
 
 
 def predicted_depth(v_impulse, p, eta, mass, gravity) -> float:

@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from . import series
 from ..model.scene import MIN_PROBES as MIN_POINTS   # a scene has at least this many probes
 
 SHIFT = 1.5          # each end of the fit range moved by this factor in depth
@@ -23,16 +24,10 @@ def power_law(h, y) -> tuple[float, float, float] | None:
     ok = np.isfinite(h) & np.isfinite(y) & (h > 0) & (y > 0)
     if ok.sum() < MIN_POINTS:
         return None
-    x, z = np.log(h[ok]), np.log(y[ok])
-    xm = x.mean()
-    sxx = float(np.sum((x - xm) ** 2))
-    if sxx == 0.0:
+    fitted = series.slope(np.log(h[ok]), np.log(y[ok]))
+    if fitted is None:
         return None
-    b = float(np.sum((x - xm) * (z - z.mean())) / sxx)
-    a = float(z.mean() - b * xm)
-    resid = z - (a + b * x)
-    dof = len(x) - 2
-    stderr = math.sqrt(float(np.sum(resid ** 2)) / dof / sxx) if dof > 0 else math.nan
+    b, stderr, a = fitted
     return b, stderr, math.exp(a)
 
 
@@ -66,19 +61,17 @@ def default_range(plan) -> tuple[float, float]:
     return float(plan.schedule.fit_from), float(plan.schedule.measured_depth)
 
 
-QUANTITIES = ("velocity", "displacement", "speed", "width", "rise_time")
+QUANTITIES = series.QUANTITIES
 
 
 def fit_peaks(peaks, plan, fit_range=None) -> dict:
     """Exponents of every quantity (None where it cannot be fitted), over
-    ``fit_range`` or the plan's."""
+    ``fit_range`` or the plan's; the width on the snapshots' lobes."""
     lo, hi = fit_range or default_range(plan)
-    h = peaks.depth
-    series = {
-        "velocity": (h, peaks.v_peak),
-        "displacement": (h, peaks.a_peak),
-        "speed": (h, peaks.speed),
-        "width": (peaks.width_depth, peaks.width_grains),
-        "rise_time": (h, peaks.rise_time),
-    }
-    return {q: fit(*series[q], lo, hi) for q in QUANTITIES}
+    out = {}
+    for q in QUANTITIES:
+        if q == "width":
+            out[q] = fit(peaks.width_depth, peaks.width_grains, lo, hi)
+        else:
+            out[q] = fit(peaks.depth, getattr(peaks, series.COLUMNS[q]), lo, hi)
+    return out

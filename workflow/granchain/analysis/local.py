@@ -23,6 +23,8 @@ import math
 
 import numpy as np
 
+from . import series
+
 WINDOW = 1.5        # each side, a factor in depth (fits.SHIFT)
 MIN_POINTS = 3      # a slope and a residual
 
@@ -35,17 +37,10 @@ def _clean(h, y):
 
 
 def slope(x: np.ndarray, z: np.ndarray) -> tuple[float, float]:
-    """(slope, standard error) of z against x by least squares; NaN error
-    with only two points."""
-    xm = x.mean()
-    sxx = float(np.sum((x - xm) ** 2))
-    if sxx == 0.0:
-        return math.nan, math.nan
-    b = float(np.sum((x - xm) * (z - z.mean())) / sxx)
-    resid = z - z.mean() - b * (x - xm)
-    dof = len(x) - 2
-    err = math.sqrt(float(np.sum(resid ** 2)) / dof / sxx) if dof > 0 else math.nan
-    return b, err
+    """(slope, standard error) of z against x by least squares (``series.slope``);
+    NaN where x does not vary, a NaN error with only two points."""
+    fitted = series.slope(x, z)
+    return (math.nan, math.nan) if fitted is None else fitted[:2]
 
 
 def local_exponents(h, y, window: float = WINDOW,

@@ -13,25 +13,21 @@ A conservative scheme at a stable step keeps its energy error near
 ``(omega dt)**2`` of the signal's energy; past the stability limit the error
 grows by a factor every step, so the threshold's exact value hardly moves the
 limit (``granchain stress`` measures it). The same definition draws the
-stability map and guards every run.
+stability map and guards every run; LAMMPS's own energy record is judged by
+the same threshold (``lammps.log.check_energy``).
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from . import lammps
-from ..errors import EngineError, StabilityError
+from ..errors import StabilityError
 from ..model import energy
 
 ENERGY_THRESHOLD = 0.1    # |E - E0| / (m v_i**2 / 2) beyond this: the run is unstable
 EVERY = 512               # steps between checks of a run (each check is O(N))
 SUGGEST_FACTOR = 0.25     # a blown-up run is retried at a quarter of its step or less
-# LAMMPS's own errors that mean the dynamics blew up
-LAMMPS_BLOWUPS = ("Pair distance < table inner cutoff", "Out of range atoms", "Lost atoms",
-                  "Non-numeric atom coords", "Bond atoms missing")
+
 
 
 def suggested_timestep(plan, dt: float) -> float:
@@ -102,44 +98,3 @@ class Guard:
         cause = self.check(psi, v, n)
         if cause is not None:
             raise StabilityError(self.engine, cause, step, suggested_timestep(self.plan, self.dt))
-
-
-def lammps_blowup(exc: EngineError) -> bool:
-    """Whether a LAMMPS error means the dynamics blew up (rather than a bad deck)."""
-    return any(words in str(exc) for words in LAMMPS_BLOWUPS)
-
-
-def check_lammps_energy(plan, table_length, steps, totals, magnitudes,
-                       reference_error=None) -> dict:
-    """The LAMMPS run's energy record (``lammps.read_log``) judged against the
-    threshold; raises StabilityError past it. LAMMPS sums absolute energies, so
-    an error below its rounding (``lammps.ROUNDING`` of their magnitude) is not
-    resolved, and the check then says so rather than judging noise. Where the
-    reference, same scheme and step, kept its energy (``reference_error``
-    below the threshold), the step is not the cause: LAMMPS's contact table is."""
-    scene = plan.scene
-    scale = energy.impulse_energy(plan)
-    record = {"threshold": ENERGY_THRESHOLD, "checks": int(len(totals))}
-    if len(totals) == 0:
-        return {**record, "status": "not recorded", "max_rel_error": None}
-
-    def fail(cause, step):
-        table = reference_error is not None and reference_error <= ENERGY_THRESHOLD
-        advice = (f"the reference kept its energy to {reference_error:.2g} at the same step, so "
-                  f"LAMMPS's contact table ({table_length} knots, {scene.table_style}) is "
-                  "the cause: use a longer table (table_points=N) or table_style=spline") if table else None
-        raise StabilityError("LAMMPS", cause, step, suggested_timestep(plan, plan.dt), advice)
-
-    if not np.isfinite(totals).all():
-        fail(energy_cause(math.nan), int(steps[np.argmax(~np.isfinite(totals))]))
-    floor = lammps.ROUNDING * float(np.max(magnitudes))
-    if scale <= 0.0 or floor >= ENERGY_THRESHOLD * scale:
-        return {**record, "status": "not resolved", "max_rel_error": None,
-                "rounding_floor": floor / scale if scale > 0 else None}
-    errors = np.abs(totals - totals[0]) / scale
-    worst = int(np.argmax(errors))
-    cause = energy_cause(float(errors[worst]))
-    if cause is not None:
-        fail(cause, int(steps[worst]))
-    return {**record, "status": "passed", "max_rel_error": float(errors[worst]),
-            "rounding_floor": floor / scale}

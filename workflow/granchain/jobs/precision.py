@@ -3,7 +3,7 @@
 ``measure(out, quick)`` runs a grid of short runs (a fixed number of steps,
 the scene's own step) in LAMMPS and in the reference on the same plan and
 deck, and sets the largest velocity difference at the probes the signal
-reached beside ``crosscheck.rounding_floor``, the bound the cross-check
+reached beside ``model.precision.rounding_floor``, the bound the cross-check
 allows for LAMMPS's rounding of absolute coordinates. It writes
 ``lammps_precision.csv`` and ``lammps_precision.png`` into ``out``.
 
@@ -23,15 +23,16 @@ rounding is not what limits LAMMPS.
 from __future__ import annotations
 
 import math
-import os
 import tempfile
 import time
 from pathlib import Path
 
-
+from . import run as one_run
 from .. import plots, store
 from ..analysis import crosscheck
-from ..engines import deck
+from ..engines.lammps import deck
+from ..model import precision
+from ..model.layout import layout
 from ..model.plan import plan as make_plan
 from ..model.scene import Scene
 
@@ -65,24 +66,24 @@ def scene_for(grains: int, v_impulse: float, steps: int) -> Scene:
 
 def measure_one(scene: Scene, work: Path, progress=lambda msg: None) -> dict:
     """One grid point: LAMMPS and the reference on the same plan and deck."""
-    from . import run as one_run
     pl = make_plan(scene)
-    lay = deck.layout(pl)
+    lay = layout(pl)
+    prepared = one_run.Prepared(pl, lay)   # measured where the cross-check cannot resolve, too
     deck.write(pl, work, lay=lay)
-    ref, traj, engine_s, _, _ = one_run._run_engines(pl, lay, work, progress)
-    floor = crosscheck.rounding_floor(pl, lay)
-    check = crosscheck.compare(traj, ref.trajectory, pl.statics.velocity,
+    engines = one_run.run_engines(prepared, work, progress)
+    floor = precision.rounding_floor(pl, lay)
+    check = crosscheck.compare(engines.lammps, engines.reference.trajectory, pl.statics.velocity,
                                pl.budget.crosscheck_tolerance, floor)
     reached = [p for p in check["probes"] if p["reached"]]
     measured = max((p["max_abs_dv"] for p in reached), default=math.nan)
-    u = crosscheck.rms_ulp(lay.positions)
+    u = precision.rms_ulp(lay.positions)
     model = pl.bounds.signal_omega * u * math.sqrt(pl.steps)
     return {"N": pl.grains, "v_impulse": scene.v_impulse, "steps": pl.steps, "timestep": pl.dt,
             "deck_diameter": lay.diameter, "largest_coordinate": lay.largest_coordinate,
             "rms_ulp": u, "predicted": floor, "model": model, "measured": measured,
             "ratio": measured / floor, "model_ratio": measured / model,
             "measured_rel": check.get("max_rel_velocity_diff"), "reached": len(reached),
-            "engine_s": engine_s}
+            "engine_s": engines.engine_s}
 
 
 def figure(rows: list[dict], ax=None):
@@ -94,7 +95,7 @@ def figure(rows: list[dict], ax=None):
         ax.loglog([r["v_impulse"] for r in sel], [r["ratio"] for r in sel], "o-",
                   label=f"N = {n:g}")
     ax.axhline(1.0, color="k", lw=0.8, ls="--")
-    ax.axhline(1.0 / crosscheck.ROUNDING_GAIN, color="0.5", lw=0.8, ls=":")
+    ax.axhline(1.0 / precision.ROUNDING_GAIN, color="0.5", lw=0.8, ls=":")
     ax.set_xlabel("impulse v_i")
     ax.set_ylabel("LAMMPS - reference, max |dv|  /  rounding floor")
     ax.set_title("LAMMPS's precision against its prediction (dashed: the floor; "
@@ -121,7 +122,5 @@ def measure(out: Path, quick: bool = False, progress=lambda msg: None) -> list[d
                      f"{row['predicted']:.3g} (ratio {row['ratio']:.3g}) "
                      f"[{time.perf_counter() - t0:.0f} s]")
     store.write_csv(out / CSV, rows, COLUMNS)
-    partial = out / (PNG + ".partial.png")      # renamed whole, like every store file
-    plots.save(figure(rows), partial)
-    os.replace(partial, out / PNG)
+    plots.publish(out / PNG, lambda path: plots.save(figure(rows), path))
     return rows

@@ -1,359 +1,313 @@
-"""One scene end to end: plan, deck, engines, cross-check, measure, fit, record, plot, publish.
+"""One scene end to end, read top to bottom: validate, plan and lay out
+(``prepare``), then ``run``: deck, engines, cross-check, measure, fit once,
+record, plot, publish.
 
-``run_scene(scene, out)`` builds the run in a staging folder beside ``out``
-and publishes it by one exchange of names, its files fsynced and listed with
-their hashes in ``manifest.json`` first (``store.publish``), so a folder under
-its own name is always a whole run; it returns the run's :class:`~granchain.record.RunRecord`. With the LAMMPS
-engine the reference integrator runs at the same time on the other core
-(LAMMPS releases the GIL while it runs), and this core reads the dumps of
-LAMMPS's finished segments meanwhile. A run whose cross-check fails is still
-published, as ``<out>.failed`` with status ``crosscheck_failed``; a run that
-blows up (``unstable``) or that LAMMPS fails (``engine_error``) is recorded
-there too, with its cause and no measurements. ``out`` keeps the previous
-result in every one of those cases.
+``prepare(scene)`` makes every check that needs more than one input, LAMMPS's
+predicted precision included, before anything runs or is written. ``run``
+builds the run in a staging folder beside ``out`` and publishes it by one
+exchange of names, its files fsynced and listed with their hashes in
+``manifest.json`` first (``store.publish``), so a folder under its own name is
+always a whole run; it returns the run's :class:`~granchain.record.RunRecord`.
+With the LAMMPS engine the reference integrator runs at the same time on the
+other core (LAMMPS runs in its worker thread and releases the GIL), and this
+thread reads the dumps of LAMMPS's finished segments meanwhile. A run whose
+cross-check fails is still published, as ``<out>.failed`` with status
+``crosscheck_failed``; a run that blows up (``unstable``) or that LAMMPS fails
+(``engine_error``) is recorded there too, with its cause and no measurements.
+``out`` keeps the previous result in every one of those cases, and an
+interrupted run stops LAMMPS before its staging folder is removed.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
-import platform
-import resource
-import subprocess
-import threading
 import time
 from pathlib import Path
 
-import numpy as np
-
-from .. import __version__, plots, record, store
+from .. import plots, record, store
 from ..analysis import crosscheck, fits, observables
-from ..engines import deck, guard, lammps, reference, registry
-from ..engines.dumps import SegmentReader
+from ..engines import guard, registry
+from ..engines.lammps import deck, text as lammps_text
+from ..engines.reference.spec import SCHEMES
 from ..errors import EngineError, InputError, StabilityError
-from ..model import theory
+from ..model import precision, theory
+from ..model.layout import Layout, layout
 from ..model.plan import Plan, plan as make_plan
 from ..model.scene import Scene
 
-FILES = {
-    "scene": "scene.json", "probes": "probes.npz", "snapshots": "snapshots.npz",
-    "peaks": "peaks.csv", "fit": "fit.json",
-    "crosscheck": "crosscheck.json", "log": deck.LOG, "snapshots_png": "snapshots.png",
-    "peaks_png": "peaks.png", "deck": deck.INPUT, "record": record.FILE,
-    "manifest": store.MANIFEST,
-}
+FILES = record.RUN_FILES
 WRITTEN_LAST = ("record", "manifest")   # made after the list of files is taken
 FAILED = ".failed"       # suffix of the folder a failed run is published to
 
 
-def git_commit() -> str | None:
-    """The commit of the code that runs (``-dirty`` with uncommitted changes), if in git."""
-    try:
-        here = Path(__file__).resolve().parent
-        res = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
-                             text=True, timeout=5)
-        if res.returncode == 0:
-            dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                                   cwd=here, capture_output=True, text=True, timeout=5).stdout.strip()
-            return res.stdout.strip() + ("-dirty" if dirty else "")
-    except (OSError, subprocess.SubprocessError):
-        pass
-    return None
+@dataclasses.dataclass(frozen=True, eq=False)
+class Prepared:
+    """A scene checked and planned: its plan, its layout, and the precision
+    accepted beyond the cross-check's tolerance (``accepted``: that precision
+    and the one predicted, or None)."""
+
+    plan: Plan
+    layout: Layout
+    accepted: dict | None = None
+
+    @property
+    def scene(self) -> Scene:
+        return self.plan.scene
 
 
-def versions(lammps_version: str | None) -> dict:
-    v = {"granchain": __version__, "python": platform.python_version(), "numpy": np.__version__}
-    try:
-        import MDAnalysis
-        v["MDAnalysis"] = MDAnalysis.__version__
-    except ImportError:
-        pass
-    if lammps_version:
-        v["lammps"] = lammps_version
-    return v
-
-
-def peak_memory_mb() -> float:
-    """Largest resident set of this process so far (LAMMPS runs inside it), in MiB."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-
-
-def _warm_up():
-    """Import what post-processing needs and draw once, while LAMMPS runs:
-    this core is otherwise idle then."""
-    import MDAnalysis.coordinates.LAMMPS  # noqa: F401
-    plots.warm_up()
-
-
-def _lammps_failure(plan: Plan, folder: Path, exc: EngineError) -> EngineError:
-    """LAMMPS's error as the workflow reports it: a blow-up (an overlap past
-    the table, atoms lost) becomes a StabilityError that suggests a step."""
-    if not guard.lammps_blowup(exc):
-        return exc
-    steps = lammps.read_log(folder / deck.LOG)[0] if (folder / deck.LOG).exists() else []
-    after = f" (after step {int(steps[-1])}, the last energy record)" if len(steps) else ""
-    return StabilityError("LAMMPS", f"the dynamics blew up{after}: {str(exc).removeprefix('LAMMPS: ')}",
-                          None, guard.suggested_timestep(plan, plan.dt))
-
-
-def _run_engines(plan: Plan, lay: deck.Layout, folder: Path, progress, concurrent: bool = True):
-    """LAMMPS in a thread, the reference here; both at once (``concurrent``: two
-    cores), or the reference first and then LAMMPS (one core, as a sweep's slot
-    has). While LAMMPS runs, this thread reads the dumps of its finished
-    segments. Either engine blowing up raises StabilityError, once LAMMPS has stopped.
-    Returns the reference's run, LAMMPS's trajectory (None without LAMMPS),
-    LAMMPS's wall time and version, and its energy record."""
-    outcome = {}
-    with_lammps = plan.scene.engine == "lammps"
-
-    def lammps_job():
-        try:
-            outcome["engine_s"], outcome["version"] = lammps.run_deck(folder, deck.INPUT, deck.LOG)
-        except BaseException as exc:   # re-raised in the caller's thread
-            outcome["error"] = exc
-
-    thread = reader = None
-    failure = None
-
-    def reference_job():
-        nonlocal failure
-        try:
-            result = registry.get(registry.REFERENCE).run(plan)
-            _warm_up()
-            return result
-        except StabilityError as exc:
-            failure = exc
-
-    progress(f"{'LAMMPS and the reference' if with_lammps else 'reference'}: "
-             f"{plan.grains} grains, {plan.steps} steps of {plan.dt:.3g}")
-    ref = None if concurrent or not with_lammps else reference_job()
-    if with_lammps and failure is None:
-        thread = threading.Thread(target=lammps_job, name="lammps", daemon=True)
-        thread.start()
-        reader = SegmentReader(plan, folder)
-    if ref is None and failure is None:
-        ref = reference_job()
-    traj = energy_record = None
-    if thread is not None:
-        while thread.is_alive():
-            thread.join(0.02)
-            if "error" not in outcome and failure is None:
-                try:
-                    reader.poll()
-                except EngineError as exc:   # judged once LAMMPS has stopped
-                    failure = exc
-        if isinstance(outcome.get("error"), EngineError):
-            raise _lammps_failure(plan, folder, outcome["error"])
-        if "error" in outcome:
-            raise outcome["error"]
-    if failure is not None:
-        raise failure
-    if thread is not None:
-        if plan.scene.pair == "granular":
-            energy_record = {"status": "not recorded", "max_rel_error": None,
-                             "reason": "pair granular tallies no contact energy"}
-        else:
-            energy_record = guard.check_lammps_energy(plan, lay.table_length,
-                                                      *lammps.read_log(folder / deck.LOG),
-                                                      reference_error=ref.energy_error)
-        progress("reading the last dumps")
-        traj = reader.finish()
-    return ref, traj, outcome.get("engine_s", 0.0), outcome.get("version"), energy_record
-
-
-def units_record(plan: Plan) -> dict:
-    """The unit of every output (``scene.json`` ``units``): SI for a physical
-    scene, the run's program units otherwise, with their scales."""
-    u = plan.statics.units
-    si = u.system == "si"
-    unit = {"time": "s" if si else "program time", "velocity": "m/s" if si else "program velocity",
-            "length": "m" if si else "program length", "force": "N" if si else "program force"}
-    return {**u.record(),
-            "derived": "the run's own units above (scene.json derived: steps, time step, overlaps)",
-            "columns": {
-        "probes.npz": {"time": unit["time"], "grain": "grain number (0 is a striker)",
-                       "velocity": unit["velocity"], "displacement": unit["length"],
-                       **({"force": unit["force"]} if plan.scene.forces else {})},
-        "snapshots.npz": {"time": unit["time"], "velocity": unit["velocity"]},
-        "peaks.csv": {"grain": "grain number", "depth": "grains", "v_peak": unit["velocity"],
-                      "t_peak": unit["time"], "a_peak": unit["length"], "t_arrival": unit["time"],
-                      "rise_time": unit["time"], "speed": f"grains per {unit['time']}",
-                      "width": "grains", "v_peak2": unit["velocity"], "a_peak2": unit["length"]},
-        "fit.json": {"exponent": "of depth in grains", "prefactor": "the quantity's unit"},
-        "crosscheck.json": {"max_abs_v": unit["velocity"], "max_abs_dv": unit["velocity"],
-                            "noise_floor": unit["velocity"], "others": "relative"}}}
-
-
-def _impulse_velocity(plan: Plan) -> float:
-    """The first grain's velocity at t = 0 in the output's units."""
-    u = plan.statics.units
-    return plan.statics.velocity * (u.velocity if u.system == "si" else 1.0)
-
-
-def _analyse(plan: Plan, lay: deck.Layout, tmp: Path, ref, traj, progress,
-             accepted: dict | None = None):
-    """The cross-check (in the run's units), then peaks, fits and both figures
-    (in the output's units). ``accepted``: the precision the caller accepted
-    and the one predicted, recorded beside the verdict."""
-    traj = ref.trajectory if traj is None else traj
-    if plan.scene.engine == "lammps":
-        check = crosscheck.compare(traj, ref.trajectory, plan.statics.velocity,
-                                   plan.budget.crosscheck_tolerance,
-                                   crosscheck.rounding_floor(plan, lay))
-        check = crosscheck.in_units(check, plan.statics.units)
-        if accepted is not None:
-            check.update(accepted)
-            if check["status"] == "passed":
-                # the plan predicted a floor beyond the tolerance: a run allowed
-                # only by accepting that precision is never "passed"
-                check["status"] = "unresolved"
-                check.setdefault("reason", "run with an accepted precision beyond the tolerance")
-    else:
-        check = {"status": "not run", "max_rel_velocity_diff": None,
-                 "reason": "engine is the reference integrator"}
-    u = plan.statics.units
-    traj = traj.in_units(u)
-    label = "SI" if u.system == "si" else "program units"
-    v0 = _impulse_velocity(plan)
-    plots.save(plots.snapshots(traj.snapshot_time, traj.snapshot_velocity, plan.scene, units=label,
-                               first_grain=plan.statics.first_grain), tmp / FILES["snapshots_png"])
-    peaks = observables.measure_probes(traj.time, traj.grain, traj.velocity, traj.displacement, v0)
-    progress("fits and plots")
-    # Fig. 2 needs velocity and displacement fits only (milliseconds; refitted with widths below)
-    plots.save(plots.peaks(peaks, fits.fit_peaks(peaks, plan), plan.scene, units=label),
-               tmp / FILES["peaks_png"])
-    peaks = observables.with_widths(peaks, *observables.snapshot_widths(
-        traj.snapshot_velocity, v0, plan.statics.first_grain))
-    return traj, peaks, check
-
-
-def _record_failure(plan: Plan, lay, tmp: Path, out: Path, exc: EngineError,
-                    t_start: float) -> record.RunRecord:
-    """Publish a run that failed as ``<out>.failed``: its deck, LAMMPS's log and
-    a scene.json marked with the failure and its cause; no dumps and nothing
-    measured, so nothing in it reads as a result."""
-    for dump in tmp.glob("*.dump"):
-        dump.unlink()
-    target = out.with_name(out.name + FAILED)
-    status = "unstable" if isinstance(exc, StabilityError) else "engine_error"
-    kind = exc.record() if isinstance(exc, StabilityError) else {"kind": "engine error"}
-    failure = {**kind, "message": f"{exc}; recorded in {target}, and {out} is untouched"}
-    derived = record.derived(plan, lay)
-    timings = {"total_s": time.perf_counter() - t_start}
-    store.write_json(tmp / FILES["scene"], {
-        "status": status, "failure": failure,
-        "inputs": plan.scene.inputs(), "derived": derived, "units": units_record(plan),
-        "versions": versions(None),
-        "git_commit": git_commit(), "timings": timings,
-    })
-    rec = record.RunRecord(status=status, out=target, inputs=plan.scene.inputs(), derived=derived,
-                           timings=timings, failure=failure,
-                           files={k: str(target / v) for k, v in FILES.items()
-                                  if (tmp / v).exists() or k in WRITTEN_LAST})
-    rec.write(tmp)
-    store.publish(tmp, target)
-    return rec
-
-
-def check_precision(plan: Plan, lay: deck.Layout, accept_precision: float | None = None):
-    """Refuse (InputError) a LAMMPS run whose cross-check could not fail at its
-    tolerance (``crosscheck.refuse_unresolvable``); for a run allowed only by
-    ``accept_precision``, what its verdict records of that (else None)."""
+def prepare(scene: Scene | Plan, accept_precision: float | None = None) -> Prepared:
+    """Every check of ``scene`` before anything runs (InputError naming the
+    input at fault): its plan, its layout, and a LAMMPS run whose cross-check
+    could not resolve its tolerance refused unless ``accept_precision`` is at
+    least the predicted resolution (``model.precision.check``)."""
     if accept_precision is not None:
         ok = (isinstance(accept_precision, (int, float)) and not isinstance(accept_precision, bool)
               and math.isfinite(accept_precision) and accept_precision > 0)
         if not ok:
             raise InputError("accept_precision", accept_precision, "expected a number > 0, the "
                              "relative precision accepted of the cross-check")
-    predicted = crosscheck.refuse_unresolvable(plan, lay, accept_precision)
-    if predicted is None or predicted <= plan.budget.crosscheck_tolerance:
-        return None
-    return {"accepted_precision": float(accept_precision), "predicted_resolution": predicted}
+    pl = scene if isinstance(scene, Plan) else make_plan(scene)
+    lay = layout(pl)
+    predicted = precision.check(pl, lay, accept_precision)
+    accepted = None
+    if predicted is not None and predicted > pl.budget.crosscheck_tolerance:
+        accepted = {"accepted_precision": float(accept_precision),
+                    "predicted_resolution": predicted}
+    return Prepared(pl, lay, accepted)
 
 
-def run_scene(scene: Scene | Plan, out, progress=lambda msg: None,
-              keep_dumps: bool = True, concurrent: bool = True,
-              accept_precision: float | None = None) -> record.RunRecord:
-    """Run ``scene`` (or its plan) into the folder ``out``, replaced only by a
-    complete run that passed; returns the run's record, whatever its status
-    (see the module). ``keep_dumps=False`` deletes LAMMPS's raw dumps once they
-    are read; ``concurrent=False`` runs the two engines one after the other.
+# -- engines ------------------------------------------------------------------------
 
-    A LAMMPS run whose cross-check is predicted not to resolve its tolerance
-    (``crosscheck.refuse_unresolvable``) raises InputError before anything is
-    written, unless ``accept_precision`` is at least the predicted resolution:
-    the run then goes ahead and its cross-check is ``unresolved``, never
-    ``passed``."""
+@dataclasses.dataclass(frozen=True)
+class Engines:
+    """What the engines left: the reference's run, LAMMPS's trajectory (None
+    without LAMMPS), LAMMPS's wall time, version and judged energy record."""
+
+    reference: object
+    lammps: object | None = None
+    engine_s: float = 0.0
+    version: str | None = None
+    energy: dict | None = None
+
+
+def run_engines(prepared: Prepared, folder: Path, progress=lambda msg: None,
+                concurrent: bool = True) -> Engines:
+    """Both engines on the deck already written in ``folder``: LAMMPS in its
+    worker thread and the reference here at the same time (``concurrent``: two
+    cores), or the reference first and then LAMMPS (one core, as a sweep's slot
+    has). Either engine blowing up raises StabilityError once LAMMPS has
+    stopped (LAMMPS's own error first, as it runs to its end)."""
+    pl = prepared.plan
+    reference = registry.reference()
+    with_lammps = pl.scene.engine == "lammps"
+    progress(f"{'LAMMPS and the reference' if with_lammps else 'reference'}: "
+             f"{pl.grains} grains, {pl.steps} steps of {pl.dt:.3g}")
+    reference.warm_up()          # before LAMMPS's thread starts (Reference.warm_up says why)
+    if not with_lammps:
+        return Engines(reference.run(pl))
+    ref = failure = None
+    if not concurrent:
+        ref = reference.run(pl)
+        plots.warm_up()
+    with registry.get("lammps").start(pl, folder, prepared.layout) as running:
+        if ref is None:
+            try:
+                ref = reference.run(pl)
+                plots.warm_up()      # this core is otherwise idle while LAMMPS runs
+            except StabilityError as exc:
+                failure = exc
+        running.wait(read=failure is None)
+        if failure is not None:
+            raise failure
+        energy = running.energy(ref.energy_error)
+        progress("reading the last dumps")
+        traj = running.trajectory()
+    return Engines(ref, traj, running.wall_s, running.version, energy)
+
+
+# -- cross-check, measurements and fits ---------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class Measured:
+    """The cross-check's verdict, and the trajectory (in the output's units),
+    its peaks and their fits."""
+
+    check: dict
+    trajectory: object
+    peaks: observables.Peaks
+    fitted: dict
+
+
+def cross_check(prepared: Prepared, engines: Engines) -> dict:
+    """LAMMPS against the reference (in the run's units, the verdict's
+    velocities in the output's); for a run allowed only by accepting a
+    precision, never ``passed``."""
+    pl = prepared.plan
+    if engines.lammps is None:
+        return {"status": "not run", "max_rel_velocity_diff": None,
+                "reason": "engine is the reference integrator"}
+    check = crosscheck.compare(engines.lammps, engines.reference.trajectory, pl.statics.velocity,
+                               pl.budget.crosscheck_tolerance,
+                               precision.rounding_floor(pl, prepared.layout))
+    check = crosscheck.in_units(check, pl.statics.units)
+    if prepared.accepted is not None:
+        check.update(prepared.accepted)
+        if check["status"] == "passed":
+            # the plan predicted a floor beyond the tolerance: a run allowed
+            # only by accepting that precision is never "passed"
+            check["status"] = "unresolved"
+            check.setdefault("reason", "run with an accepted precision beyond the tolerance")
+    return check
+
+
+def impulse_velocity(pl: Plan) -> float:
+    """The first grain's velocity at t = 0 in the output's units."""
+    u = pl.statics.units
+    return pl.statics.velocity * (u.velocity if u.system == "si" else 1.0)
+
+
+def measure(prepared: Prepared, engines: Engines, progress=lambda msg: None) -> Measured:
+    """The cross-check, then peaks, widths and fits (once), in the output's units."""
+    pl = prepared.plan
+    check = cross_check(prepared, engines)
+    traj = (engines.lammps or engines.reference.trajectory).in_units(pl.statics.units)
+    v0 = impulse_velocity(pl)
+    peaks = observables.measure_probes(traj.time, traj.grain, traj.velocity, traj.displacement, v0)
+    progress("fits and plots")
+    peaks = observables.with_widths(peaks, *observables.snapshot_widths(
+        traj.snapshot_velocity, v0, pl.statics.first_grain))
+    return Measured(check, traj, peaks, fits.fit_peaks(peaks, pl))
+
+
+def draw(prepared: Prepared, measured: Measured, folder: Path) -> None:
+    """Fig. 1 and Fig. 2 of the run: snapshots and peaks with their fits."""
+    pl, traj = prepared.plan, measured.trajectory
+    label = "SI" if pl.statics.units.system == "si" else "program units"
+    plots.save(plots.snapshots(traj.snapshot_time, traj.snapshot_velocity, pl.scene, units=label,
+                               first_grain=pl.statics.first_grain), folder / FILES["snapshots_png"])
+    plots.save(plots.peaks(measured.peaks, measured.fitted, pl.scene, units=label),
+               folder / FILES["peaks_png"])
+
+
+# -- records --------------------------------------------------------------------------
+
+def _files(target: Path, tmp: Path) -> dict:
+    return {k: str(target / v) for k, v in FILES.items() if (tmp / v).exists() or k in WRITTEN_LAST}
+
+
+def _extra(pl: Plan, engines: Engines | None) -> dict:
+    """What only scene.json holds (``RunRecord.extra``)."""
+    extra = {"units": record.units_record(pl),
+             "versions": record.versions(None if engines is None else engines.version),
+             "git_commit": record.git_commit()}
+    if engines is not None:
+        extra["reference"] = {"steps": pl.steps,
+                              "force_evaluations": SCHEMES[registry.REFERENCE] * pl.steps + 1}
+        extra["energy"] = {"threshold": guard.ENERGY_THRESHOLD,
+                           "reference_max_rel_error": engines.reference.energy_error,
+                           "lammps": engines.energy}
+    return extra
+
+
+def _publish_failure(prepared: Prepared, tmp: Path, out: Path, exc: EngineError,
+                     t_start: float) -> record.RunRecord:
+    """Publish a run that failed as ``<out>.failed``: its deck, LAMMPS's log and
+    a scene.json marked with the failure and its cause; no dumps and nothing
+    measured, so nothing in it reads as a result."""
+    pl = prepared.plan
+    for dump in tmp.glob("*.dump"):
+        dump.unlink()
+    target = out.with_name(out.name + FAILED)
+    status = "unstable" if isinstance(exc, StabilityError) else "engine_error"
+    kind = exc.record() if isinstance(exc, StabilityError) else {"kind": "engine error"}
+    failure = {**kind, "message": f"{exc}; recorded in {target}, and {out} is untouched"}
+    rec = record.RunRecord(status=status, out=target, inputs=pl.scene.inputs(),
+                           derived=record.derived(pl, prepared.layout),
+                           timings={"total_s": time.perf_counter() - t_start}, failure=failure,
+                           extra=_extra(pl, None))
+    rec.write_scene(tmp)
+    rec = dataclasses.replace(rec, files=_files(target, tmp))
+    rec.write(tmp)
+    store.publish(tmp, target)
+    return rec
+
+
+def _write_measured(tmp: Path, pl: Plan, measured: Measured, passed: bool) -> None:
+    """probes.npz, snapshots.npz, peaks.csv, fit.json and crosscheck.json."""
+    traj = measured.trajectory
+    store.save_npz(tmp / FILES["probes"], traj.probes_npz())
+    store.save_npz(tmp / FILES["snapshots"], traj.snapshots_npz())
+    store.write_csv(tmp / FILES["peaks"], measured.peaks.rows(), observables.COLUMNS)
+    store.write_json(tmp / FILES["fit"], {
+        "status": "ok" if passed else "failed",
+        "fit_range_requested": list(fits.default_range(pl)),
+        "range_shift_factor": fits.SHIFT, "exponents": measured.fitted,
+        "theory_weak": theory.weak_exponents(pl.scene.p),
+        "definitions": observables.__doc__.strip(),
+    })
+    store.write_json(tmp / FILES["crosscheck"], measured.check)
+
+
+def run(prepared: Prepared | Scene | Plan, out, progress=lambda msg: None,
+        keep_dumps: bool = True, concurrent: bool = True) -> record.RunRecord:
+    """Run a prepared scene (or a scene or plan, prepared here) into the folder
+    ``out``, replaced only by a complete run that passed; returns the run's
+    record, whatever its status (see the module). ``keep_dumps=False`` deletes
+    LAMMPS's raw dumps once they are read; ``concurrent=False`` runs the two
+    engines one after the other."""
     t_start = time.perf_counter()
-    plan = scene if isinstance(scene, Plan) else make_plan(scene)
-    scene = plan.scene
-    lay = deck.layout(plan)
-    accepted = check_precision(plan, lay, accept_precision)
+    if not isinstance(prepared, Prepared):
+        prepared = prepare(prepared)
+    pl, scene = prepared.plan, prepared.scene
     out = store.check_writable(out, replace=True)
-    sc = plan.schedule
+    if scene.engine == "lammps":
+        lammps_text.check_folder(out)
+    sc = pl.schedule
     if sc.run_time > sc.echo_time:
         progress(f"warning: the floor's echo reaches grain {sc.measured_depth} at "
                  f"t = {sc.echo_time:.3g}, before the run's end")
     with store.staging(out) as tmp:
-        deck.write(plan, tmp, lay=lay)
+        deck.write(pl, tmp, lay=prepared.layout)
         try:
-            ref, traj, engine_s, lammps_version, lammps_energy = _run_engines(
-                plan, lay, tmp, progress, concurrent)
-            traj, peaks, check = _analyse(plan, lay, tmp, ref, traj, progress, accepted)
+            engines = run_engines(prepared, tmp, progress, concurrent)
+            measured = measure(prepared, engines, progress)
         except EngineError as exc:
-            return _record_failure(plan, lay, tmp, out, exc, t_start)
-        fitted = fits.fit_peaks(peaks, plan)
-        th = theory.weak_exponents(scene.p)
+            return _publish_failure(prepared, tmp, out, exc, t_start)
+        draw(prepared, measured, tmp)
+        check = measured.check
         passed = check["status"] != "failed"
         status = "ok" if passed else "crosscheck_failed"
-        derived = record.derived(plan, lay)
-
-        store.save_npz(tmp / FILES["probes"], traj.probes_npz())
-        store.save_npz(tmp / FILES["snapshots"], traj.snapshots_npz())
-        store.write_csv(tmp / FILES["peaks"], peaks.rows(), observables.COLUMNS)
-        store.write_json(tmp / FILES["fit"], {
-            "status": "ok" if passed else "failed",
-            "fit_range_requested": list(fits.default_range(plan)),
-            "range_shift_factor": fits.SHIFT, "exponents": fitted, "theory_weak": th,
-            "definitions": observables.__doc__.strip(),
-        })
-        store.write_json(tmp / FILES["crosscheck"], check)
+        _write_measured(tmp, pl, measured, passed)
         total = time.perf_counter() - t_start
+        ref_s = engines.reference.wall_s
         # overhead: what the user waits for beyond the slower engine (the two run at once)
-        timings = {"engine_s": engine_s, "reference_s": ref.wall_s,
-                   "overhead_s": total - max(engine_s, ref.wall_s), "total_s": total,
-                   "peak_memory_mb": peak_memory_mb()}
-        store.write_json(tmp / FILES["scene"], {
-            "status": status, "inputs": scene.inputs(), "derived": derived,
-            "units": units_record(plan),
-            "versions": versions(lammps_version), "git_commit": git_commit(),
-            "timings": timings,
-            "reference": {"steps": plan.steps,
-                          "force_evaluations": reference.SCHEMES[registry.REFERENCE] * plan.steps + 1},
-            "energy": {"threshold": guard.ENERGY_THRESHOLD,
-                       "reference_max_rel_error": ref.energy_error, "lammps": lammps_energy},
-        })
+        timings = {"engine_s": engines.engine_s, "reference_s": ref_s,
+                   "overhead_s": total - max(engines.engine_s, ref_s), "total_s": total,
+                   "peak_memory_mb": record.peak_memory_mb()}
         target = out if passed else out.with_name(out.name + FAILED)
         failure = None
         if not passed:
             detail = check.get("reason") or (
                 f"LAMMPS and the reference differ by {check.get('max_rel_velocity_diff')} "
                 f"(relative velocity, grain {check.get('worst_grain')}), beyond the tolerance "
-                f"{plan.budget.crosscheck_tolerance:g}")
+                f"{pl.budget.crosscheck_tolerance:g}")
             failure = {"kind": "crosscheck failed",
                        "message": f"cross-check failed: {detail}; the run is in {target}, "
                                   f"marked failed, and {out} keeps the previous result"}
         rec = record.RunRecord(
-            status=status, out=target, inputs=scene.inputs(), derived=derived,
+            status=status, out=target, inputs=scene.inputs(),
+            derived=record.derived(pl, prepared.layout),
             exponents={q: (None if f is None else
                            {k: f[k] for k in ("exponent", "stderr", "systematic", "fit_range")})
-                       for q, f in fitted.items()},
-            theory_weak=th,
+                       for q, f in measured.fitted.items()},
+            theory_weak=theory.weak_exponents(scene.p),
             crosscheck={k: check.get(k) for k in ("status", "max_rel_velocity_diff", "tolerance",
-                                                  "resolution", *(accepted or {}))},
-            timings=timings,
-            files={k: str(target / v) for k, v in FILES.items()
-                   if (tmp / v).exists() or k in WRITTEN_LAST},
-            failure=failure, probes=traj.probes_npz())
+                                                  "resolution", *(prepared.accepted or {}))},
+            timings=timings, failure=failure, probes=measured.trajectory.probes_npz(),
+            extra=_extra(pl, engines))
+        rec.write_scene(tmp)
+        rec = dataclasses.replace(rec, files=_files(target, tmp))
         rec.write(tmp)
         if not keep_dumps:
             for dump in tmp.glob("*.dump"):

@@ -32,8 +32,10 @@ from pathlib import Path
 import numpy as np
 
 from .. import plots, store
-from ..engines import deck, guard, registry
+from ..engines import guard, registry
 from ..errors import InputError
+from ..model import precision
+from ..model.layout import layout
 from ..model.plan import Plan, plan as make_plan
 from ..model.scene import Scene
 
@@ -83,7 +85,7 @@ def trial_plan(plan: Plan, engine: str) -> Plan:
     MAP_TABLE_POINTS (stability does not depend on its fineness)."""
     if engine != "lammps":
         return plan
-    points = min(deck.layout(plan).table_length, MAP_TABLE_POINTS)
+    points = min(layout(plan).table_length, MAP_TABLE_POINTS)
     return make_plan(plan.scene.replace(table_points=points))
 
 
@@ -179,9 +181,8 @@ def scale_run(grains: int, progress) -> dict:
         # LAMMPS's rounding on a chain this long is beyond the cross-check's
         # tolerance: the run is accepted at the predicted precision, and its
         # cross-check says unresolved (this run measures time and memory)
-        from ..analysis import crosscheck
         pl = make_plan(Scene(grains=grains, duration=SCALE_DURATION))
-        accept = crosscheck.predicted_resolution(pl, deck.layout(pl))
+        accept = precision.predicted_resolution(pl, layout(pl))
         cmd = [sys.executable, "-m", "granchain", "run", "--grains", str(grains),
                "--duration", str(SCALE_DURATION), "--json", "--quiet", "--out", f"{tmp}/run",
                "--accept-precision", repr(max(accept, pl.budget.crosscheck_tolerance))]

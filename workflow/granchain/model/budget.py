@@ -17,7 +17,7 @@ every probe, against the converged solution. It is split in three shares:
   measures exactly this in every run, so this share is its tolerance.
 
 The table is cheap at any length, so it is kept far below its share: its
-spacing rule (see ``engines.deck.layout``) was measured to cost ~1e-6 at the
+spacing rule (see ``model.layout``) was measured to cost ~1e-6 at the
 reference tolerance, and tightens as ``(tolerance / REFERENCE)**(1/4)``
 (spline error goes as spacing**4) below it.
 """

@@ -13,7 +13,7 @@ evaluated here without the cancellation of ``V(delta0 + d) - V(delta0)``
 a weak signal keeps its digits. ``E - E_static`` is the impulse's energy
 ``m v_i**2 / 2`` for the exact dynamics at every instant.
 
-LAMMPS reports the same total in absolute terms (``engines.lammps``), which
+LAMMPS reports the same total in absolute terms (``engines.lammps.log``), which
 differs from the above by a constant.
 """
 

@@ -2,13 +2,7 @@
 
 ``BUILT_IN`` holds representative room-temperature values, each with its
 source (docs/materials.md lists them); a user's ``materials.toml`` adds or
-overrides entries (``load``)::
-
-    [steel]                       # overrides the built-in steel
-    young_modulus = "210 GPa"
-    poisson = 0.29
-    density = "7.80 g/cm^3"
-    source = "supplier's data sheet"
+overrides entries (``inputs.materials.load``).
 
 Every value is checked: a modulus and a density must be positive, Poisson's
 ratio inside (-1, 0.5) (the bounds of an isotropic elastic solid).
@@ -18,10 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
-from pathlib import Path
 
-from . import units
 from ..errors import InputError
 
 
@@ -81,65 +72,6 @@ BUILT_IN = {m.name: m for m in (
 )}
 ALIASES = {"aluminum": "aluminium", "teflon": "ptfe", "glass": "soda-lime glass",
            "stainless": "stainless steel", "chrome steel": "steel", "wc": "tungsten carbide"}
-FIELDS = {"young_modulus": "pressure", "density": "density"}
-
-
-def _number_or_quantity(name: str, value, dimension: str) -> float:
-    if isinstance(value, bool):
-        raise InputError(name, value, "expected a number with a unit")
-    if isinstance(value, (int, float)):
-        raise InputError(name, value, f"a material's {name.rsplit('.', 1)[-1]} needs a unit "
-                                      f"(e.g. {'200 GPa' if dimension == 'pressure' else '7.8 g/cm^3'})")
-    if not isinstance(value, str):
-        raise InputError(name, value, "expected a number with a unit")
-    return units.parse(name, value, dimension)
-
-
-def from_fields(name: str, fields: dict, where: str) -> Material:
-    """A material from ``young_modulus``, ``poisson``, ``density`` (strings with
-    units, Poisson's ratio a number) and an optional ``source``; ``where`` names
-    the place for errors (``materials.toml: [steel]``)."""
-    known = {"young_modulus", "poisson", "density", "source"}
-    unknown = sorted(set(fields) - known)
-    if unknown:
-        raise InputError(f"{where}.{unknown[0]}", fields[unknown[0]],
-                         f"expected one of {', '.join(sorted(known))}")
-    missing = [k for k in ("young_modulus", "poisson", "density") if k not in fields]
-    if missing:
-        raise InputError(f"{where}.{missing[0]}", None, "is required for a material")
-    values = {k: _number_or_quantity(f"{where}.{k}", fields[k], d) for k, d in FIELDS.items()}
-    poisson = fields["poisson"]
-    if isinstance(poisson, str):
-        raise InputError(f"{where}.poisson", poisson, "expected a plain number inside (-1, 0.5)")
-    try:
-        return Material(name=name, poisson=poisson, source=str(fields.get("source", where)),
-                        **values)
-    except InputError as exc:
-        field = exc.option.rsplit(".", 1)[-1]
-        raise InputError(f"{where}.{field}", fields.get(field, exc.value), exc.allowed) from None
-
-
-def load(path) -> dict[str, Material]:
-    """The built-in materials with the entries of a ``materials.toml`` added or
-    overriding (by name, case-insensitive)."""
-    table = dict(BUILT_IN)
-    if path is None:
-        return table
-    path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text())
-    except OSError as exc:
-        raise InputError("materials", str(path), f"cannot be read ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError("materials", str(path), f"is not valid TOML ({exc})") from None
-    for name, fields in doc.items():
-        if not isinstance(fields, dict):
-            raise InputError(f"materials.{name}", fields, "expected a table [name] of fields")
-        key = name.strip().lower()
-        table[key] = from_fields(key, fields, f"{path.name}: [{name}]")
-    return table
-
-
 def lookup(name: str, table: dict[str, Material], option: str = "material") -> Material:
     key = name.strip().lower()
     if key not in table:                    # a user's own entry wins over an alias

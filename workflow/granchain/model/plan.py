@@ -14,8 +14,9 @@ The plan is a frozen value grouped by concern:
 
 The checks that involve several inputs live here, each naming the input at
 fault; inputs too extreme to plan a finite run are refused by naming the one
-farthest from its default. The deck's compact geometry and the table's knots
-are the deck's business (``engines.deck.layout``).
+farthest from its default. Where the engines place the grains (the compact
+geometry) and the table's knots follow from the plan in ``model.layout``; the
+values themselves are defined in ``model.values``.
 
 >>> from granchain import Scene, plan
 >>> pl = plan(Scene(grains=400))
@@ -35,6 +36,7 @@ from . import budget, contact, energy
 from .chain import HERTZ_P
 from .scene import MAX_GRAINS, Scene
 from .travel import Travel
+from .values import Bounds, Budget, Plan, Schedule, Statics, frozen_array
 from .units import PROGRAM, Units, for_chain
 from ..errors import InputError
 
@@ -54,197 +56,6 @@ FIT_FROM_FRACTION = 1.0 / 24.0   # fits start at this fraction of the measured d
 PROBES_ABOVE = 6             # probes between grain 1 and the fit range
 SEGMENTS = 8                 # run segments, each with its own dump files
 REFLECTION_GUARD = 1.1       # the floor's echo must stay this far (in time) from the last sample
-# The leading peak's estimate from below: v_i * PEAK_PREFACTOR * p**PEAK_P_POWER
-# * h**a, a = -(1/3 + 1/p)/4 (Eq. 22). Measured with the reference on 1000
-# grains, v_i = 1e-3, the prefactor at the deepest probe (h ~ 800) is 1.06,
-# 0.99, 0.93, 0.80, 0.65, 0.46, 0.33, 0.24 for p = 1, 1.1, 1.2, 1.5, 2, 3, 5,
-# 10 (0.80 again at h = 2495 on 3000 grains, p = 1.5), above p**-0.7 at every
-# p; a stronger impulse only raises it (2 to 3.7 at v_i = 1e3, where gravity
-# matters less and the peak decays more slowly).
-PEAK_PREFACTOR = 1.0
-PEAK_P_POWER = -0.7
-
-
-class _Value:
-    """Equality field by field, arrays compared element by element."""
-
-    def __eq__(self, other):
-        if type(other) is not type(self):
-            return NotImplemented
-        for f in dataclasses.fields(self):
-            if not f.compare:
-                continue
-            a, b = getattr(self, f.name), getattr(other, f.name)
-            if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-                if not np.array_equal(a, b):
-                    return False
-            elif a != b:
-                return False
-        return True
-
-    __hash__ = None
-
-
-def _frozen_array(values, dtype=float) -> np.ndarray:
-    out = np.array(values, dtype=dtype)
-    out.flags.writeable = False
-    return out
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class Statics(_Value):
-    """The chain as it is integrated, in the run's own units (``units``).
-
-    grains: how many grains are integrated (a striker included); first_grain:
-    the grain number of the first of them (0 with a striker, else 1).
-    masses (grains,) and etas (grains,): each grain's mass and the constant of
-    the contact below it (the floor's last); ``mass`` and ``eta`` are the same
-    as one number where all are equal. gravity, precompression (a force on
-    grain 1) and velocity (of the first integrated grain at t = 0). overlaps:
-    the static equilibrium, contact n carrying the precompression and the
-    weight of every grain above it, ``((F0 + g sum m) / eta_n)**(1/p)`` (Eq. 4);
-    start: the overlaps at t = 0 (the same, but for a striker at zero overlap
-    on a chain in equilibrium without it).
-    """
-
-    grains: int
-    overlaps: np.ndarray
-    first_grain: int = 1
-    masses: np.ndarray = None
-    etas: np.ndarray = None
-    mass: object = None
-    eta: object = None
-    gravity: float = 0.0
-    precompression: float = 0.0
-    velocity: float = 0.0
-    start: np.ndarray = None
-    units: Units = PROGRAM
-    diameters: np.ndarray = None
-
-    @property
-    def last_grain(self) -> int:
-        """The deepest grain's number (N)."""
-        return self.grains - 1 + self.first_grain
-
-    def index(self, grain) -> np.ndarray:
-        """Array index of grain numbers."""
-        return np.asarray(grain) - self.first_grain
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class Bounds(_Value):
-    """Bounds on the dynamics.
-
-    impulse_energy: the energy above the static chain the impulse (or the
-    striker) puts in, conserved by the exact dynamics. dynamic_overlap: rigorous bound on any contact's extra compression (and
-    extension), ``contact.max_dynamic_overlap``. max_overlap: the largest
-    overlap the table covers, floor contact plus that bound, with
-    ``TABLE_MARGIN``. omega_max: ``2 sqrt(k/m)`` at the stiffest reachable
-    overlap, so ``stability_limit = 2 / omega_max``. signal_omega:
-    ``sqrt(k/m)`` of the stiffest contact the measured signal crosses (the
-    deepest probe's). top_period: period of the fastest signal a probe sees
-    (the top contact's, or the impulse's collision time).
-    contacts_stay_closed: no contact can open. strongly_nonlinear: the
-    impulse's overlap bound exceeds even the floor's static overlap.
-    """
-
-    impulse_energy: float
-    dynamic_overlap: float
-    max_overlap: float
-    omega_max: float
-    stability_limit: float
-    signal_omega: float
-    top_period: float
-    contacts_stay_closed: bool
-    strongly_nonlinear: bool
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class Budget(_Value):
-    """The error budget's choice and predictions (see ``budget``).
-
-    timestep: the step used (``chosen``: picked by the budget, not given);
-    auto_timestep: the largest step within the budget's timestep share, at
-    most ``budget.MAX_STEP_FRACTION`` of the stability limit. sample_every:
-    steps between probe samples; samples_per_period: as rounded to whole steps.
-    table_spacing: the overlap spacing the contact table needs (a fraction of
-    the top contact's static overlap; where contacts open and close, the
-    spacing whose error over one passage through the first interval is
-    ``OPENING_ERROR``). crosscheck_tolerance: as given, or the engine share.
-    predicted: each part's predicted error on the peak velocity.
-    """
-
-    tolerance: float
-    timestep: float
-    chosen: bool
-    auto_timestep: float
-    sample_every: int
-    samples_per_period: float
-    table_spacing: float
-    crosscheck_tolerance: float
-    predicted: dict
-
-    def record(self, table_length: int, signal_omega: float) -> dict:
-        """What a run records under ``derived.error_budget``."""
-        return {
-            "tolerance": self.tolerance,
-            "shares": dict(budget.SHARES),
-            "choice": {"timestep": self.timestep, "samples_per_period": self.samples_per_period,
-                       "sample_every": self.sample_every, "table_length": table_length},
-            "predicted": dict(self.predicted),
-            "model": {"timestep": f"{budget.C_STEP} / p**2 * (omega dt)**2, omega = {signal_omega:.6g}",
-                      "sampling": f"{budget.C_SAMPLE} * ({budget.SAMPLES_REF:g} / S)**4",
-                      "engine": "measured by the cross-check in every run"},
-        }
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class Schedule(_Value):
-    """Where and how long to look.
-
-    auto_depth: the deepest grain whose leading peak passes before the floor's
-    echo arrives; measured_depth: the depth given, else that. run_time and
-    steps: until the leading peak has passed the measured depth (or the
-    duration given). fit_from: the shallowest depth fitted. probe_grains:
-    1-based from the top. segment_ends: last step of each run segment (on
-    sample boundaries), so finished segments' dumps are read while LAMMPS
-    computes the next. snapshot_steps: when the leading peak is at log-spaced
-    depths. echo_time: when the floor's echo reaches the measured depth.
-    """
-
-    auto_depth: int
-    measured_depth: int
-    run_time: float
-    steps: int
-    fit_from: float
-    probe_grains: np.ndarray
-    segment_ends: tuple
-    snapshot_steps: np.ndarray
-    echo_time: float
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class Plan(_Value):
-    """Everything a run of ``scene`` follows, by concern (see the module)."""
-
-    scene: Scene
-    statics: Statics
-    bounds: Bounds
-    budget: Budget
-    schedule: Schedule
-    travel: Travel = dataclasses.field(compare=False, repr=False)
-
-    @property
-    def grains(self) -> int:
-        return self.statics.grains
-
-    @property
-    def dt(self) -> float:
-        return self.budget.timestep
-
-    @property
-    def steps(self) -> int:
-        return self.schedule.steps
 
 
 def plan(scene: Scene) -> Plan:
@@ -331,16 +142,16 @@ def _statics(s: Scene, grains: int) -> Statics:
     else:
         load = gravity * np.cumsum(masses)
         load[1 - first:] += f0                    # the precompression pushes on grain 1
-    overlaps = _frozen_array(contact.portable_power(load / eta, 1.0 / s.p))
+    overlaps = frozen_array(contact.portable_power(load / eta, 1.0 / s.p))
     start = overlaps
     if first == 0:                                # the striker sits on the chain at zero overlap
         rest = np.concatenate([[0.0], gravity * np.cumsum(masses[1:]) + f0])
-        start = _frozen_array(contact.portable_power(rest / etas, 1.0 / s.p))
+        start = frozen_array(contact.portable_power(rest / etas, 1.0 / s.p))
     return Statics(grains=grains, overlaps=overlaps, first_grain=first,
-                   masses=_frozen_array(masses), etas=_frozen_array(etas),
+                   masses=frozen_array(masses), etas=frozen_array(etas),
                    mass=mass, eta=eta, gravity=float(gravity), precompression=float(f0),
                    velocity=float(v), start=start, units=units,
-                   diameters=_frozen_array(diameters))
+                   diameters=frozen_array(diameters))
 
 
 @contextlib.contextmanager
@@ -496,41 +307,12 @@ def _plan(s: Scene, st: Statics) -> Plan:
             dtype=int), 1, steps))
     schedule = Schedule(auto_depth=auto_depth, measured_depth=depth, run_time=run_time,
                         steps=steps, fit_from=fit_from,
-                        probe_grains=_frozen_array(probe_grains, int),
+                        probe_grains=frozen_array(probe_grains, int),
                         segment_ends=segment_ends,
-                        snapshot_steps=_frozen_array(snapshot_steps, int),
+                        snapshot_steps=frozen_array(snapshot_steps, int),
                         echo_time=travel.echo_time(depth))
     return Plan(scene=s, statics=st, bounds=bounds, budget=plan_budget, schedule=schedule,
                 travel=travel)
-
-
-def peak_estimate(v_impulse: float, p: float, h) -> np.ndarray:
-    """Estimate from below of the leading velocity peak at depth ``h`` (grains
-    from the top, h >= 1) after an impulse ``v_impulse`` on grain 1:
-    ``v_i * PEAK_PREFACTOR * p**PEAK_P_POWER * h**(-(1/3 + 1/p)/4)`` (the weak
-    law, Eq. 22, with a prefactor measured below the reference's at every p),
-    never above the impulse. Strong impulses decay more slowly, so this only
-    errs low for them."""
-    h = np.maximum(np.asarray(h, dtype=float), 1.0)
-    a = -(1.0 / 3.0 + 1.0 / p) / 4.0
-    return np.minimum(v_impulse, v_impulse * PEAK_PREFACTOR * p ** PEAK_P_POWER * h ** a)
-
-
-def smallest_peak(pl: Plan) -> float | None:
-    """The plan's estimate (``peak_estimate``) of the smallest leading peak its
-    probes see: the deepest probe's whose peak passes within the run
-    (``travel.peak_time``, a slow bound), depth counted from the first grain
-    that moves. A probe the front reaches before the run ends but its peak
-    does not records less than its peak; the cross-check's own verdict, from
-    what the probes did record, covers those. None without an impulse."""
-    v = pl.statics.velocity
-    if not v > 0.0:
-        return None
-    grains = pl.schedule.probe_grains
-    passed = [g for g in grains if pl.travel.peak_time(g - pl.statics.first_grain)
-              <= pl.schedule.run_time]
-    h = np.array(passed or [pl.statics.first_grain], dtype=float) - pl.statics.first_grain + 1
-    return float(np.min(peak_estimate(v, pl.scene.p, h)))
 
 
 def _length(u: Units) -> float:

@@ -82,7 +82,7 @@ class Scene:
     allowed ``max|dv| / max|v|`` at a probe (``None``: the budget's engine
     share). samples_per_period: probe samples per period of the top contact
     (``None``: from the budget). compact_deck: write the deck with a contact
-    distance shorter than ``diameter`` (see ``engines.deck.layout``). window:
+    distance shorter than ``diameter`` (see ``model.layout``). window:
     integrate only the grains the signal can have reached, in both engines
     (see ``model.window``); false integrates the whole chain at every step.
     forces: record the force each probe reads (the mean of its two contact

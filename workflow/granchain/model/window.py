@@ -11,9 +11,9 @@ block's last step, plus ``MARGIN`` grains, rounded up to a multiple of
 pulse falls off faster than exponentially (a Bessel tail), so ``MARGIN`` grains
 further on it is below the last bit of the static overlap it would change.
 
-Both engines take the same blocks (``blocks(plan)``): LAMMPS as one ``run`` per
-block (``engines.deck``), the reference as its window, so the two freeze the
-same grains at the same steps. The reference also has finer blocks of its own
+Both engines take the same blocks (``engine_blocks(plan)``): LAMMPS as one
+``run`` per block (``engines.lammps.script``), the reference as its window, so
+the two freeze the same grains at the same steps. The reference also has finer blocks of its own
 (``blocks(plan, REFERENCE_EVERY)``).
 """
 
@@ -77,3 +77,11 @@ def atom_steps(blocks_) -> int:
         out += (end - start) * n
         start = end
     return out
+
+
+def engine_blocks(plan) -> list[tuple[int, int]] | None:
+    """The blocks both engines run (``blocks(plan)``: LAMMPS one ``run`` per
+    block, the reference its window), None when the whole chain moves from the
+    start."""
+    out = blocks(plan)
+    return None if out[0][1] >= plan.grains else out

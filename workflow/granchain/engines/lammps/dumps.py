@@ -17,9 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import deck, guard
-from .trajectory import Trajectory, contact_forces
-from ..errors import EngineError, StabilityError
+from .names import PROBE_DUMP, SNAPSHOT_DUMP
+from .script import segment_snapshots
+from ..guard import suggested_timestep
+from ..trajectory import Trajectory, contact_forces
+from ...errors import EngineError, StabilityError
+from ...model.layout import layout, sensor_atoms
 
 VELOCITY = "vz"
 DISPLACEMENT = "c_disp[3]"
@@ -30,6 +33,13 @@ def _why(exc: BaseException) -> str:
     """An exception's text on one short line."""
     text = " ".join(str(exc).split()) or type(exc).__name__
     return text if len(text) <= 160 else text[:157] + "..."
+
+
+def prepare() -> None:
+    """Import MDAnalysis now: its import sets an environment variable
+    (threadpoolctl's ``KMP_DUPLICATE_LIB_OK``), which must not happen while
+    LAMMPS's worker thread runs C code that reads the environment."""
+    import MDAnalysis.coordinates.LAMMPS  # noqa: F401
 
 
 def _universe(path: Path, columns: list[str]):
@@ -81,7 +91,7 @@ def read_columns(path: Path, columns: list[str], ids, plan) -> tuple[np.ndarray,
             frame, atom = (int(i[0]) for i in np.nonzero(bad))
             raise StabilityError("LAMMPS", f"{path.name} holds {c} = {values[frame, atom]} for "
                                  f"atom {ids[atom]}, not a finite number", int(steps[frame]),
-                                 guard.suggested_timestep(plan, plan.dt))
+                                 suggested_timestep(plan, plan.dt))
     return np.array(steps, dtype=np.int64), arrays
 
 
@@ -111,13 +121,13 @@ def _scales(plan) -> tuple[float, float]:
 
 def read_probe_segment(folder: Path, plan, k: int):
     """Segment k's probe dump: (steps, velocity (T, P), displacement (T, P) of the
-    probes, displacement (T, S) of every sensor atom (``deck.sensor_atoms``))."""
-    sensors = deck.sensor_atoms(plan)
-    steps, cols = read_columns(Path(folder) / deck.PROBE_DUMP.format(k=k),
+    probes, displacement (T, S) of every sensor atom (``model.layout.sensor_atoms``))."""
+    sensors = sensor_atoms(plan)
+    steps, cols = read_columns(Path(folder) / PROBE_DUMP.format(k=k),
                                [VELOCITY, DISPLACEMENT], sensors, plan)
     want = expected_probe_steps(plan, k)
     if not np.array_equal(steps, want):
-        raise EngineError(f"dump {deck.PROBE_DUMP.format(k=k)} holds {_span(steps)}, expected "
+        raise EngineError(f"dump {PROBE_DUMP.format(k=k)} holds {_span(steps)}, expected "
                           f"{_span(want)}; it is truncated or the run is incomplete")
     probes = np.searchsorted(sensors, plan.statics.index(plan.schedule.probe_grains) + 1)
     v, length = _scales(plan)
@@ -127,13 +137,13 @@ def read_probe_segment(folder: Path, plan, k: int):
 
 def read_snapshot_segment(folder: Path, plan, k: int):
     """Segment k's snapshots: (steps, velocity (S, N)); empty where it has none."""
-    want = deck.segment_snapshots(plan)[k]
+    want = segment_snapshots(plan)[k]
     if not want:
         return np.zeros(0, dtype=np.int64), np.zeros((0, plan.grains))
-    steps, cols = read_columns(Path(folder) / deck.SNAPSHOT_DUMP.format(k=k), [VELOCITY],
+    steps, cols = read_columns(Path(folder) / SNAPSHOT_DUMP.format(k=k), [VELOCITY],
                                np.arange(1, plan.grains + 1), plan)
     if list(steps) != want:
-        raise EngineError(f"dump {deck.SNAPSHOT_DUMP.format(k=k)} holds {_span(steps)}, expected "
+        raise EngineError(f"dump {SNAPSHOT_DUMP.format(k=k)} holds {_span(steps)}, expected "
                           f"{_span(want)}; it is truncated or the run is incomplete")
     return steps, cols[VELOCITY] * _scales(plan)[0]
 
@@ -158,8 +168,8 @@ def trajectory(plan, probes, snapshots) -> Trajectory:
     """A Trajectory from what read_probes and read_snapshots return."""
     steps, velocity, displacement, moved = probes
     snap_steps, snap_v = snapshots
-    start = deck.layout(plan).start_overlaps
-    force = contact_forces(plan, start, deck.sensor_atoms(plan) - 1, moved)
+    start = layout(plan).start_overlaps
+    force = contact_forces(plan, start, sensor_atoms(plan) - 1, moved)
     return Trajectory(time=steps * plan.dt, grain=plan.schedule.probe_grains.copy(),
                       velocity=velocity, displacement=displacement,
                       snapshot_time=np.asarray(snap_steps, dtype=float) * plan.dt,
@@ -191,7 +201,7 @@ class SegmentReader:
     def poll(self):
         """Read every segment known to be complete."""
         while (len(self.probes) < self.count - 1 and
-               (self.folder / deck.PROBE_DUMP.format(k=len(self.probes) + 1)).exists()):
+               (self.folder / PROBE_DUMP.format(k=len(self.probes) + 1)).exists()):
             self._read_next()
 
     def finish(self) -> Trajectory:

@@ -16,15 +16,21 @@ is the sphere-on-flat contact of Eq. 3 (c the materials' (1 - nu**2)/E, 0 for
 a rigid floor).
 
 The run's dumps are in SI; ``dumps`` reads them back in the run's units.
-``build_files`` returns the deck's text by file name, as ``deck.build`` does.
+``build_files`` returns the deck's text by file name, as ``deck.build`` does;
+``input_text(..., folder)`` names its files by absolute path, as a session feeds it.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from . import deck
-from .deck import DATA, INPUT, fmt
+from pathlib import Path
+
+from .names import DATA, INPUT
+from .script import runs, schedule_files, segment_lines, window_setup
+from .text import filename, fmt
+from ...model.layout import sensor_atoms
+from ...model.window import engine_blocks
 
 SKIN = 0.1            # neighbour skin: this fraction of the smallest diameter
 
@@ -56,6 +62,7 @@ def positions(plan, lay) -> tuple[np.ndarray, float]:
 
 
 def data_text(plan, lay) -> str:
+    """The beads' data file: SI diameters, densities and centres, a striker first if any."""
     d, mats, types, kinds = _beads(plan)
     z, wall = positions(plan, lay)
     half = float(np.max(d))
@@ -68,7 +75,8 @@ def data_text(plan, lay) -> str:
     return "\n".join(lines) + "\n"
 
 
-def input_text(plan, lay) -> str:
+def input_text(plan, lay, folder: Path | None = None) -> str:
+    """The input script of the granular deck (its files under ``folder`` when given)."""
     st, u = plan.statics, plan.statics.units
     chain = plan.scene.chain
     d, mats, types, kinds = _beads(plan)
@@ -77,9 +85,9 @@ def input_text(plan, lay) -> str:
     c_floor = 0.0 if chain.floor is None else chain.floor.compliance
     e_wall = 2.0 / (last.compliance + c_floor)
     probes = " ".join(str(int(g)) for g in st.index(plan.schedule.probe_grains) + 1)
-    sensors = " ".join(str(int(a)) for a in deck.sensor_atoms(plan))
+    sensors = " ".join(str(int(a)) for a in sensor_atoms(plan))
     n = plan.grains
-    blocks = deck.deck_blocks(plan)
+    blocks = engine_blocks(plan)
     pressed = []
     if st.precompression > 0.0:
         pressed = [f"group           pressed id {int(st.index(1)) + 1}",
@@ -87,14 +95,14 @@ def input_text(plan, lay) -> str:
     lines = [
         "# granchain: a chain of beads in LAMMPS's own Hertz contact (pair granular, hertz/material)",
         f"# N = {n}, SI units; the floor is a wall of E = {fmt(e_wall)} Pa, nu = 0: the contact of",
-        "# the last bead with a flat of the floor's material (see granchain.engines.granular)",
+        "# the last bead with a flat of the floor's material (see granchain.engines.lammps.granular)",
         "units           si",
         "atom_style      sphere",
         "atom_modify     map array",
         "boundary        f f m",
         "comm_modify     vel yes",
         "processors      1 1 *",
-        f"read_data       {DATA}",
+        f"read_data       {filename(DATA, folder)}",
         "",
         "pair_style      granular",
         *[f"pair_coeff      {t} {t} hertz/material {fmt(m.young_modulus)} 0.0 {fmt(m.poisson)} "
@@ -106,7 +114,7 @@ def input_text(plan, lay) -> str:
         "group           top id 1",
         f"group           probes id {probes}",
         f"group           sensors id {sensors}",
-        *deck.window_setup(blocks),
+        *window_setup(blocks),
         f"fix             gravity {'moving' if blocks else 'chain'} gravity "
         f"{fmt(st.gravity * u.acceleration)} vector 0.0 0.0 1.0",
         f"fix             floor chain wall/gran granular hertz/material {fmt(e_wall)} 0.0 0.0 "
@@ -122,12 +130,13 @@ def input_text(plan, lay) -> str:
         "thermo          0",
         "",
     ]
-    for segment in deck.runs(plan):
-        lines += deck.segment_lines(plan, segment)
+    for segment in runs(plan):
+        lines += segment_lines(plan, segment, folder)
     return "\n".join(lines)
 
 
 def build_files(plan, lay) -> dict[str, str]:
+    """Every file of the granular deck, by name."""
     files = {INPUT: input_text(plan, lay), DATA: data_text(plan, lay)}
-    files.update(deck.schedule_files(plan))
+    files.update(schedule_files(plan))
     return files

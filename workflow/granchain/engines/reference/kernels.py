@@ -1,7 +1,7 @@
 """Compiled kernels of the in-house integrator (numba), step for step the
-NumPy code of ``reference``.
+NumPy code of ``spec``.
 
-``reference`` is the readable specification: ``contact_excess``,
+``spec`` is the readable specification: ``contact_excess``,
 ``chain_acceleration``, ``step_verlet``, ``step_yoshida4`` and ``Gear3``. The
 kernels here do the same floating-point operations in the same order, one
 grain at a time, so they agree with it to the last bit (tests/unit/
@@ -160,7 +160,7 @@ def verlet(psi, v, a, e, delta0, eta, f0, inv_d0, inv_m, p, law, dts, steps, n, 
 @_jit
 def gear3(psi, v, a, e, r1, r2, r3, corrector, delta0, eta, f0, inv_d0, inv_m, p, law, dt,
           steps, n, floor):
-    """``steps`` steps of ``reference.Gear3`` on grains ``:n`` of every row."""
+    """``steps`` steps of ``spec.Gear3`` on grains ``:n`` of every row."""
     c0, c1, c2, c3 = corrector[0], corrector[1], corrector[2], corrector[3]
     scale = 0.5 * dt * dt
     for b in range(psi.shape[0]):

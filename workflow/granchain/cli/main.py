@@ -1,0 +1,52 @@
+"""``granchain``'s entry point: the parser from the command table, and exit statuses."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .commands import COMMANDS
+from .options import Parser, jobs_parent, quiet_parent, refusal, scene_parent
+from ..errors import InputError
+from ..version import __version__
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parents = {"scene": scene_parent(axes=False), "axes": scene_parent(axes=True),
+               "quiet": quiet_parent(), "jobs": jobs_parent()}
+    parser = Parser(prog="granchain", description="Waves in granular chains in LAMMPS, "
+                     "cross-checked against an in-house integrator (Phys. Rev. E 63, 061310).")
+    parser.add_argument("--version", action="version", version=f"granchain {__version__}")
+    sub = parser.add_subparsers(dest="command", parser_class=Parser)
+    for name, cmd in COMMANDS.items():
+        p = sub.add_parser(name, help=cmd.help, description=cmd.description,
+                           parents=[parents[k] for k in cmd.parents])
+        cmd.options(p)
+    return parser
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 2
+    cmd = COMMANDS[args.command]
+    try:
+        context = cmd.prepare(args)
+    except InputError as exc:
+        print(refusal(exc), file=sys.stderr)
+        return 2
+    try:
+        return cmd.run(args, context)
+    except KeyboardInterrupt:
+        print("granchain: interrupted; earlier results are untouched", file=sys.stderr)
+        return 130
+    except OSError as exc:     # a full disk, a read-only folder, no locks: the path and why
+        from .. import store
+        print(f"granchain: {store.failure(exc)}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

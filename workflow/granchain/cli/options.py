@@ -1,0 +1,286 @@
+"""The command line's options, and what they become in the library.
+
+The library names fields and parameters (``v_impulse``, ``out``); ``flag``
+maps them to options (``--v-impulse``, ``--out``) here and nowhere else. The
+parent parsers hold the options several commands share; ``scene_from_args``,
+``prepared`` and ``sweep_from_args`` turn options into checked scenes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import re
+import sys
+
+from ..errors import InputError
+from ..model.scene import ENGINES, INTEGER_FIELDS, PAIRS, TABLE_SPACINGS, TABLE_STYLES, Scene
+
+DEFAULT_OUT = "granchain-run"
+SCENE_FIELDS = {f.name for f in dataclasses.fields(Scene)}
+RUN_PARAMETERS = {"accept_precision"}   # run_scene's own parameters, advised as field=value
+
+
+def flag(name: str) -> str:
+    """The command-line option of a library field or parameter (a scene file's
+    or a materials file's field, ``file: grains[2].diameter``, stays as it is)."""
+    if not re.fullmatch(r"[a-z][a-z_]*", name):
+        return name
+    return "--" + name.replace("_", "-")
+
+
+def flags_in(text: str) -> str:
+    """A library message with its ``field=value`` advice written as options
+    (``timestep=0.001`` becomes ``--timestep 0.001``)."""
+    return re.sub(r"\b([a-z][a-z_]*)=", lambda m: (flag(m.group(1)) + " ")
+                  if m.group(1) in SCENE_FIELDS | RUN_PARAMETERS else m.group(0), text)
+
+
+def refusal(exc: InputError) -> str:
+    return f"granchain: {flag(exc.option)}: got {exc.value!r}; {flags_in(exc.allowed)}"
+
+
+class Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # a value such as -1e3, -inf or -nan is a value, not an unknown option
+        self._negative_number_matcher = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+    def error(self, message):   # one line, no usage dump
+        self.exit(2, f"granchain: {message}\n")
+
+
+def number_option(text: str):
+    """A number as typed: int when it is one, else float (NaN and inf included,
+    so that the scene can refuse them by name)."""
+    from ..inputs import number
+    try:
+        value = number("", text)
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(f"{exc.allowed}, got {text!r}") from None
+    if isinstance(value, str):
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}")
+    return value
+
+
+def grains_option(text: str):
+    return "auto" if text == "auto" else number_option(text)
+
+
+OPTIONS = {   # scene field -> help
+    "p": "contact exponent p in F = eta*delta^p (default 1.5)",
+    "v_impulse": "impulse velocity of the top grain, downward (default 1e-3; 0 is the quiet chain)",
+    "grains": "number of grains N, the chain's length (default 3000; 'auto' with --depth: "
+              "just long enough to keep the floor's echo out)",
+    "gravity": "gravitational acceleration g (default 1; 0 is the horizontal chain)",
+    "eta": "contact constant eta (default 5657)",
+    "mass": "grain mass m (default 1)",
+    "diameter": "grain diameter D0 (default 100)",
+    "timestep": "time step (default: chosen from the stiffest contact)",
+    "duration": "simulated time (default: until the leading signal passes the deepest measured grain)",
+    "depth": "deepest measured grain (default: deepest before the floor's echo)",
+    "probes": "number of probe grains log-spaced over the fit range (default 24)",
+    "snapshots": "number of whole-chain snapshots (default 32)",
+    "table_points": "length of the LAMMPS contact table (default: chosen from the overlaps)",
+    "tolerance": "error budget: relative error allowed on peak velocity; the step, table and "
+                 "sampling are chosen to meet it (default 1e-4)",
+    "samples_per_period": "probe samples per period of the top contact (default: from the budget)",
+    "crosscheck_tolerance": "largest allowed max|dv|/max|v| between LAMMPS and the reference "
+                            "(default: the budget's engine share, 0.35 x tolerance)",
+    "precompression": "constant downward force on grain 1, part of the static state (default 0)",
+}
+UNITS_HELP = (" A dimensional value is in program units, or carries a unit ('8 mm', '0.5 m/s'); "
+              "once one does, every one must.")
+CHOICES = {   # scene field -> (choices, help)
+    "engine": (ENGINES, "lammps (cross-checked against the reference) or reference alone"),
+    "table_style": (TABLE_STYLES, "LAMMPS table interpolation (default spline)"),
+    "table_spacing": (TABLE_SPACINGS, "knots of the written table, even in r**2 or in r (default rsq)"),
+    "pair": (PAIRS, "table (default); lepton, the analytic law without a table (slower); or "
+                    "granular, LAMMPS's own Hertz contact of beads of a material (pair_style "
+                    "granular hertz/material, units si)"),
+}
+
+
+# -- parent parsers: options several commands share ---------------------------
+
+def scene_parent(axes: bool) -> argparse.ArgumentParser:
+    from ..inputs import DIMENSIONAL
+    parent = Parser(add_help=False)
+    for field, text in OPTIONS.items():
+        if axes:
+            kind = str
+        else:
+            kind = grains_option if field == "grains" else (str if field in DIMENSIONAL else number_option)
+        parent.add_argument(flag(field), dest=field, type=kind, default=None,
+                            help=text + (" ; a,b,c or lo:hi:n" if axes else ""))
+    if not axes:
+        parent.add_argument("--material", default=None,
+                            help="beads of this material (steel, stainless steel, brass, aluminium, "
+                                 "tungsten carbide, soda-lime glass, ptfe, nylon, or one of "
+                                 "--materials); with --diameter and --grains, in SI")
+        parent.add_argument("--floor", default=None,
+                            help="the floor under the last bead: a material, or rigid (default)")
+        parent.add_argument("--materials", default=None,
+                            help="a materials.toml that adds or overrides materials")
+        parent.add_argument("--scene", default=None,
+                            help="a scene file (TOML): the chain from the top, segment by segment "
+                                 "(docs/scene-files.md); other options override its fields")
+    for field, (choices, text) in CHOICES.items():
+        parent.add_argument(flag(field), dest=field, choices=choices, default=None, help=text)
+    parent.add_argument("--literal-deck", action="store_true",
+                        help="write the deck with the real diameter (coordinates up to N*D0, "
+                             "more rounding) instead of the compact, equivalent geometry")
+    parent.add_argument("--no-window", action="store_true",
+                        help="integrate the whole chain at every step, in both engines, instead "
+                             "of only the grains the signal can have reached")
+    parent.add_argument("--no-forces", action="store_true",
+                        help="dump the probes alone, without the neighbours whose displacements "
+                             "give the force each probe reads (probes.npz then has no force)")
+    return parent
+
+
+def quiet_parent() -> argparse.ArgumentParser:
+    parent = Parser(add_help=False)
+    parent.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    return parent
+
+
+def jobs_parent() -> argparse.ArgumentParser:
+    """Where a sweep's scenes run (``jobs.cluster``)."""
+    parent = Parser(add_help=False)
+    parent.add_argument("--jobs", type=number_option, default=None,
+                        help="scene slots of the local Dask cluster (default: one per core this "
+                             "process may use)")
+    parent.add_argument("--scheduler", default=None,
+                        help="run on the workers of a running Dask scheduler, e.g. "
+                             "tcp://head-node:8786 (the --out folder must be on a file system "
+                             "they share)")
+    parent.add_argument("--cluster", choices=("slurm", "pbs"), default=None,
+                        help="start batch jobs of Dask workers (needs pip install "
+                             "'granchain[cluster]'; docs/scaling.md)")
+    parent.add_argument("--cluster-jobs", dest="cluster_jobs", type=number_option, default=None,
+                        help="batch jobs to start (default 1)")
+    parent.add_argument("--cluster-cores", dest="cluster_cores", type=number_option, default=None,
+                        help="cores of each job, one scene slot each (default 8)")
+    parent.add_argument("--cluster-memory", dest="cluster_memory", default=None,
+                        help="memory of each job (default 16GB)")
+    parent.add_argument("--cluster-walltime", dest="cluster_walltime", default=None,
+                        help="wall time of each job (default 02:00:00)")
+    parent.add_argument("--cluster-queue", dest="cluster_queue", default=None,
+                        help="the queue or partition")
+    parent.add_argument("--cluster-account", dest="cluster_account", default=None,
+                        help="the account to charge")
+    parent.add_argument("--dry-run", dest="dry_run", action="store_true",
+                        help="with --cluster: print the job script it would submit, and stop")
+    return parent
+
+
+def cluster_spec(args) -> dict | None:
+    """The batch-job cluster the options ask for (checked), or None."""
+    from ..jobs import cluster
+    given = [k for k in ("cluster_jobs", "cluster_cores", "cluster_memory", "cluster_walltime",
+                         "cluster_queue", "cluster_account") if getattr(args, k) is not None]
+    if args.cluster is None:
+        if given:
+            raise InputError(given[0], getattr(args, given[0]), "needs --cluster slurm or pbs")
+        if args.dry_run:
+            raise InputError("dry_run", True, "shows a batch job's script: give --cluster too")
+        return None
+    if args.scheduler is not None:
+        raise InputError("scheduler", args.scheduler, "give --scheduler or --cluster, not both")
+    if args.jobs is not None:
+        raise InputError("jobs", args.jobs, "sizes the local cluster; with --cluster use "
+                                            "--cluster-jobs and --cluster-cores")
+    whole("cluster_jobs", args.cluster_jobs)
+    whole("cluster_cores", args.cluster_cores)
+    cluster.jobqueue()                       # refused here, with how to install it
+    spec = {**cluster.CLUSTER_DEFAULTS, "kind": args.cluster}
+    for key in ("jobs", "cores", "memory", "walltime", "queue", "account"):
+        value = getattr(args, f"cluster_{key}")
+        if value is not None:
+            spec[key] = value
+    return spec
+
+
+def where(args) -> None:
+    """Check where a sweep-backed job's scenes run (``--jobs``, ``--scheduler``,
+    ``--cluster``); the batch cluster's spec goes to ``args.cluster_spec``."""
+    whole("jobs", args.jobs)
+    if args.scheduler is not None and args.jobs is not None:
+        raise InputError("jobs", args.jobs, "sizes the local cluster; a scheduler has its own "
+                                            "workers")
+    args.cluster_spec = cluster_spec(args)
+
+
+def dry_run(spec: dict) -> int:
+    from ..jobs import cluster
+    settings = {k: v for k, v in spec.items() if k not in ("kind", "jobs")}
+    print(cluster.job_script(spec["kind"], **settings), end="")
+    return 0
+
+
+def progress_printer(args):
+    if getattr(args, "quiet", False):
+        return lambda msg: None
+    return lambda msg: print(f"granchain: {msg}", file=sys.stderr)
+
+
+# -- from options to library values -------------------------------------------
+
+def scene_from_args(args, axes: dict | None = None) -> Scene:
+    """The scene the options (or a scene file and the options) describe, checked
+    field by field; units and materials as ``inputs`` reads them."""
+    from .. import inputs
+    given = {k: v for k, v in vars(args).items() if k in SCENE_FIELDS and v is not None}
+    if args.literal_deck:
+        given["compact_deck"] = False
+    if getattr(args, "no_window", False):
+        given["window"] = False
+    if getattr(args, "no_forces", False):
+        given["forces"] = False
+    given.update({k: v[0] for k, v in (axes or {}).items()})
+    for extra in ("material", "floor"):
+        if getattr(args, extra, None) is not None:
+            given[extra] = getattr(args, extra)
+    materials = getattr(args, "materials", None)
+    if getattr(args, "scene", None) is not None:
+        return inputs.load_file(args.scene, overrides=given, materials_file=materials)
+    return inputs.scene(given, materials_file=materials)
+
+
+def prepared(scene: Scene, accept_precision: float | None = None):
+    """The scene checked and planned (``jobs.run.prepare``): every check that
+    needs more than one input, before anything runs, LAMMPS's predicted
+    precision included."""
+    from ..jobs.run import prepare
+    return prepare(scene, accept_precision)
+
+
+def sweep_from_args(args) -> list[Scene]:
+    """The sweep's scenes; every value of every axis is checked before any runs."""
+    from ..jobs import sweep
+    axes = {}
+    for field in OPTIONS:
+        text = getattr(args, field)
+        if text is not None:
+            axes[field] = sweep.parse_axis(field, text, field in INTEGER_FIELDS)
+    base = scene_from_args(argparse.Namespace(**{**vars(args), **{f: None for f in axes}}), axes)
+    varying = {k: v for k, v in axes.items() if len(v) > 1}
+    scenes = sweep.expand(base, varying)
+    for s in scenes:
+        prepared(s)
+    return scenes
+
+
+def whole(name: str, value, lo: int = 1, hi: int | None = None) -> None:
+    if value is None:
+        return
+    if not isinstance(value, int) or value < lo or (hi is not None and value > hi):
+        allowed = f"expected a whole number >= {lo}" if hi is None else \
+            f"expected a whole number from {lo} to {hi}"
+        raise InputError(name, value, allowed)
+
+
+def out_folder(args, *, replace: bool = False, index: str | None = None):
+    from .. import store
+    return store.check_writable(args.out, replace=replace, index=index, create=False)

@@ -1,0 +1,33 @@
+"""The deck's data file: grains 1..N at the layout's equilibrium, atom N + 1 the floor."""
+
+from __future__ import annotations
+
+from .text import fmt
+from ...model.layout import Layout
+from ...model.plan import Plan
+
+
+def data_text(plan: Plan, lay: Layout) -> str:
+    """The data file LAMMPS reads: box, masses by type, and every atom's type and z."""
+    z = lay.positions
+    d0 = lay.diameter
+    k = lay.grain_types
+    lines = [
+        "granchain: grains 1..N at equilibrium (Eq. 4), atom N+1 is the floor",
+        "",
+        f"{len(z)} atoms",
+        f"{k + 1} atom types",
+        "",
+        f"{fmt(-d0)} {fmt(d0)} xlo xhi",
+        f"{fmt(-d0)} {fmt(d0)} ylo yhi",
+        f"{fmt(z[0] - d0)} {fmt(z[-1] + d0)} zlo zhi",
+        "",
+        "Masses",
+        "",
+        *[f"{t} {fmt(m)}" for t, m in enumerate(lay.type_masses, start=1)],
+        "",
+        "Atoms # atomic",
+        "",
+    ]
+    lines += [f"{i + 1} {t} 0 0 {fmt(zi)}" for i, (t, zi) in enumerate(zip(lay.atom_types, z))]
+    return "\n".join(lines) + "\n"

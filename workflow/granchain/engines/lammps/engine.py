@@ -1,0 +1,195 @@
+"""The LAMMPS engine: a plan's deck run in-process (or under MPI), read back.
+
+``Lammps.start(plan, folder)`` opens a session in the calling thread and runs
+the deck already written in ``folder`` in LAMMPS's worker thread; the
+``Running`` it returns reads each finished segment's dumps while the caller
+waits (``wait``), and stops LAMMPS before anything else happens to the folder
+when the caller leaves its ``with`` block by an exception (an interrupt
+included). ``run`` writes a fresh deck and runs it to the end;
+``trials`` runs one chain from its start at steps of the caller's choosing.
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import time
+from pathlib import Path
+
+from . import deck, dumps, executable, log
+from .names import INPUT, LOG
+from .script import setup_text
+from .session import JOIN_S, Session
+from .style import TAILORED, Style
+from .text import fmt
+from ..base import EngineRun
+from ..guard import energy_cause
+from ...errors import EngineError
+from ...model import energy, window as windows
+from ...model.layout import Layout, layout
+
+
+class Running:
+    """LAMMPS running ``plan``'s deck in ``folder`` (see the module)."""
+
+    def __init__(self, plan, folder: Path, lay: Layout | None = None, style: Style = TAILORED):
+        self.plan, self.folder = plan, Path(folder).resolve()
+        lay = layout(plan) if lay is None else lay
+        self.table_length = lay.table_length
+        lines = deck.script(plan, self.folder, style, lay).splitlines()
+        self.reader = dumps.SegmentReader(plan, self.folder)
+        self.failure: EngineError | None = None
+        dumps.prepare()                      # before LAMMPS's thread: see dumps.prepare
+        t0 = time.perf_counter()
+        self.session = Session(log=self.folder / LOG)
+        self.version = self.session.version()
+        self._t0, self.wall_s = t0, None
+        self.session.start(lines)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self) -> None:
+        """Stop LAMMPS if it still runs, and close it."""
+        if self.session is not None:
+            session, self.session = self.session, None
+            try:
+                session.close()
+            finally:
+                if self.wall_s is None:
+                    self.wall_s = time.perf_counter() - self._t0
+
+    def wait(self, read: bool = True) -> None:
+        """Until LAMMPS has finished, reading (``read``) each segment it has
+        completed; then LAMMPS's own error (a blow-up as StabilityError), or
+        else the first dump that did not read, is raised."""
+        session = self.session
+        while not session.join(JOIN_S):
+            if read and self.failure is None:
+                try:
+                    self.reader.poll()
+                except EngineError as exc:   # judged once LAMMPS has stopped
+                    self.failure = exc
+        error = session.error
+        self.close()
+        if isinstance(error, EngineError):
+            raise log.failure(self.plan, self.folder, error)
+        if error is not None:
+            raise error
+        if self.failure is not None:
+            raise self.failure
+
+    def energy(self, reference_error: float | None = None) -> dict:
+        """The run's energy record, judged (``log.check_energy``; StabilityError
+        past the threshold); the granular deck tallies no contact energy."""
+        if self.plan.scene.pair == "granular":
+            return {"status": "not recorded", "max_rel_error": None,
+                    "reason": "pair granular tallies no contact energy"}
+        return log.check_energy(self.plan, self.table_length, *log.read_log(self.folder / LOG),
+                                reference_error=reference_error)
+
+    def trajectory(self):
+        """The probes and snapshots of every segment (the rest read now)."""
+        return self.reader.finish()
+
+
+class Lammps:
+    """The LAMMPS deck, in-process (``ranks=0``) or under ``mpiexec -n ranks``."""
+
+    name = "lammps"
+
+    def __init__(self, ranks: int = 0):
+        self.ranks = ranks
+
+    def start(self, plan, folder, lay: Layout | None = None, style: Style = TAILORED) -> Running:
+        """LAMMPS running the deck already written in ``folder`` (in-process)."""
+        return Running(plan, folder, lay, style)
+
+    def run(self, plan, folder, style: Style = TAILORED) -> EngineRun:
+        """Write the deck into a fresh ``folder``, run it, read its dumps."""
+        folder = Path(folder)
+        if folder.exists():
+            shutil.rmtree(folder)
+        folder.mkdir(parents=True)
+        deck.write(plan, folder, style)
+        version = None
+        if self.ranks:
+            wall = executable.run_lmp(folder, INPUT, ranks=self.ranks)
+            trajectory = dumps.read_run(folder, plan)
+        else:
+            with self.start(plan, folder, style=style) as running:
+                running.wait()
+                trajectory = running.trajectory()
+            wall, version = running.wall_s, running.version
+        blocks = windows.engine_blocks(plan) or [(plan.steps, plan.grains)]
+        return EngineRun(self.name, trajectory, wall, windows.atom_steps(blocks), version=version)
+
+    def trials(self, plan, folder) -> "LammpsTrials":
+        return LammpsTrials(plan, folder)
+
+
+class LammpsTrials:
+    """LAMMPS trials of one plan in one session: the deck's setup (table
+    included) is read once, and each trial restores the deck's own positions
+    and velocities (a LAMMPS error reopens the session)."""
+
+    def __init__(self, plan, folder):
+        self.plan, self.folder = plan, Path(folder).resolve()
+        lay = layout(plan)
+        deck.write(plan, self.folder, lay=lay)
+        self.setup = setup_text(plan, lay, windowed=False, folder=self.folder).splitlines()
+        self.session = self.start = None
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def _restore(self):
+        if self.session is None:
+            self.session = Session()
+            self.session.commands(self.setup)
+            if self.start is None:
+                self.start = (self.session.gather("x"), self.session.gather("v"))
+                return
+        self.session.scatter("x", self.start[0])
+        self.session.scatter("v", self.start[1])
+
+    def close(self):
+        if self.session is not None:
+            self.session.close()
+            self.session = None
+
+    def run(self, dt: float, steps: int, record_every: int):
+        """Energies from LAMMPS's own computes, relative to the impulse's energy,
+        every ``record_every`` steps and at the end."""
+        self._restore()
+        session = self.session
+        scale = energy.impulse_energy(self.plan)
+        record, worst, done = [], 0.0, 0
+        try:
+            session.command("reset_timestep 0")
+            session.command(f"timestep {fmt(dt)}")
+            session.command(f"thermo {record_every}")
+            session.command("run 0 post no")       # neighbours from the restored positions; E(0)
+            fixes = ("gravity", "press") if self.plan.statics.precompression > 0 else ("gravity",)
+            e0 = session.energy(fixes)
+            while done < steps:
+                chunk = min(record_every, steps - done)
+                session.command(f"run {chunk} pre no post no")
+                done += chunk
+                err = (session.energy(fixes) - e0) / scale
+                record.append((done, err))
+                if math.isfinite(err):
+                    worst = max(worst, abs(err))
+                cause = energy_cause(err)
+                if cause is not None:
+                    return cause, done, worst, record
+        except EngineError as exc:   # LAMMPS stops by itself when an overlap leaves the table
+            self.close()
+            return str(exc), done, worst, record
+        return None, steps, worst, record

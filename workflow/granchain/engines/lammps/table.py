@@ -1,0 +1,71 @@
+"""The contact table of a deck: ``F = eta (D0' - r)**p`` and its energy at the
+layout's knots, one section per contact class (``pair_style table``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .names import TABLE_KEYWORD
+from .style import GENEROUS_INNER, GENEROUS_POINTS, TAILORED, Style
+from .text import fmt
+from ...model import contact
+from ...model.layout import Layout
+from ...model.plan import Plan
+
+
+def table_span(plan: Plan, lay: Layout, style: Style = TAILORED) -> tuple[float, int, str]:
+    """Inner distance, knots and spacing (``RSQ`` or ``R``) of the written table."""
+    d0 = lay.diameter
+    if style.generous_table:     # wider than the tailored table, on a compact deck too
+        inner = min(GENEROUS_INNER * d0, 0.5 * (d0 - plan.bounds.max_overlap))
+        return inner, GENEROUS_POINTS, "R"
+    return d0 - plan.bounds.max_overlap, lay.table_length, plan.scene.table_spacing.upper()
+
+
+def table_rows(plan: Plan, lay: Layout, style: Style = TAILORED,
+               eta: float | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Distances, energies and forces of the contact table, evenly spaced in r**2
+    (or in r, with ``table_spacing="r"``).
+
+    The table spans ``r`` from ``D0 - max_overlap`` to the cutoff ``D0``: the
+    force ``eta (D0 - r)**p`` and energy ``eta (D0 - r)**(p+1) / (p+1)`` vanish
+    at the cutoff, and beyond it the pair is not computed at all (no tension).
+    Spacing in r**2 lets LAMMPS use the file's values as its own knots.
+    """
+    d0 = lay.diameter
+    rlo, n, spacing = table_span(plan, lay, style)
+    if spacing == "RSQ":
+        r = np.sqrt(rlo * rlo + (d0 * d0 - rlo * rlo) * np.arange(n) / (n - 1))
+    else:
+        r = rlo + (d0 - rlo) * np.arange(n) / (n - 1)
+    r[-1] = d0
+    delta = d0 - r
+    eta = lay.classes[0] if eta is None else eta
+    p = plan.scene.p
+    return r, contact.energy(delta, eta, p), contact.force(delta, eta, p)
+
+
+def table_keyword(k: int) -> str:
+    """The table section of contact class k (equal grains have only CONTACT)."""
+    return TABLE_KEYWORD if k == 0 else f"{TABLE_KEYWORD}_{k}"
+
+
+def table_text(plan: Plan, lay: Layout, style: Style = TAILORED) -> str:
+    """Every contact class's table, one section each (``table_keyword``)."""
+    d0, p = lay.diameter, plan.scene.p
+    rlo, _, spacing = table_span(plan, lay, style)
+    lines = []
+    for k, eta in enumerate(lay.classes):
+        r, e, f = table_rows(plan, lay, style, eta)
+        fplo = -p * eta * (d0 - rlo) ** (p - 1.0)   # dF/dr at both ends (p >= 1)
+        fphi = -eta if p == 1.0 else 0.0
+        header = f"N {len(r)} {spacing} {fmt(rlo)} {fmt(d0)} FPRIME {fmt(fplo)} {fmt(fphi)}"
+        if k == 0:
+            lines += ["# granchain contact table: F = eta*(D0-r)^p, E = eta*(D0-r)^(p+1)/(p+1)",
+                      f"# eta = {fmt(eta)}, p = {fmt(p)}, D0 = {fmt(d0)}"]
+        else:
+            lines += ["", f"# eta = {fmt(eta)}"]
+        lines += ["", table_keyword(k), header, ""]
+        lines += [f"{i + 1} {fmt(ri)} {fmt(ei)} {fmt(fi)}"
+                  for i, (ri, ei, fi) in enumerate(zip(r, e, f))]
+    return "\n".join(lines) + "\n"

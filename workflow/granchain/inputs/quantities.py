@@ -1,0 +1,63 @@
+"""Quantities with units, parsed by pint: what a user types, in SI.
+
+A bare number is in the paper's program units; a string such as ``"8 mm"``,
+``"0.5 m/s"`` or ``"200 GPa"`` is a physical quantity, parsed by pint and
+converted to SI. ``parse(name, value, dimension)`` does both and refuses,
+naming the input, an unknown unit or a unit of another dimension.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+from ..errors import InputError
+
+_EXAMPLE = {"length": "8 mm", "velocity": "0.5 m/s", "pressure": "200 GPa", "density": "7.8 g/cm^3",
+            "acceleration": "9.81 m/s^2", "force": "1 N", "time": "1 ms", "mass": "2 g"}
+SI = {"length": "m", "mass": "kg", "time": "s", "velocity": "m/s", "acceleration": "m/s**2",
+      "force": "N", "pressure": "Pa", "density": "kg/m**3", "hertz constant": "N/m**1.5"}
+
+
+@functools.lru_cache(maxsize=1)
+def registry():
+    """The one pint registry (loading it takes a moment; only physical inputs need it)."""
+    import pint
+    return pint.UnitRegistry()
+
+
+def is_quantity(value) -> bool:
+    """A value given with a unit (a string that is not a bare number)."""
+    if not isinstance(value, str):
+        return False
+    try:
+        float(value)
+    except ValueError:
+        return True
+    return False
+
+
+def parse(name: str, value, dimension: str) -> float:
+    """``value`` (a string with a unit) in SI, checked to measure ``dimension``."""
+    import pint
+    ureg = registry()
+    try:
+        q = ureg.Quantity(value)
+    except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError) as exc:
+        raise InputError(name, value, f"expected a number, or a number with a unit "
+                                      f"(unknown unit: {exc})") from None
+    except Exception as exc:   # pint raises many kinds for text it cannot read
+        raise InputError(name, value, f"expected a number, or a number with a unit, e.g. 8 mm "
+                                      f"({exc})") from None
+    if dimension == "dimensionless":
+        return float(q.to("dimensionless").magnitude) if isinstance(q, ureg.Quantity) else float(q)
+    if not isinstance(q, ureg.Quantity) or q.dimensionless:
+        raise InputError(name, value, f"expected a {dimension} with its unit, e.g. "
+                                      f"{_EXAMPLE.get(dimension, SI[dimension])}")
+    if q.dimensionality != ureg.Quantity(1, SI[dimension]).dimensionality:
+        raise InputError(name, value, f"expected a {dimension}, in {SI[dimension]} or any unit of "
+                                      f"that dimension; {q.units:~} is {q.dimensionality}")
+    magnitude = float(q.to(SI[dimension]).magnitude)
+    if not math.isfinite(magnitude):
+        raise InputError(name, value, "expected a finite number")
+    return magnitude
