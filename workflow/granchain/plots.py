@@ -69,6 +69,13 @@ def peaks(pk, fitted: dict, scene, ax=None, units: str = "program units"):
     return ax
 
 
+def prepare() -> None:
+    """Import matplotlib's figure and its Agg canvas now (a run does it before
+    its long computations, so that an interrupt never lands in their import)."""
+    import matplotlib.figure  # noqa: F401
+    from matplotlib.backends import backend_agg  # noqa: F401
+
+
 def warm_up():
     """Draw a tiny figure once: the first draw loads fonts and the renderer."""
     ax = _axes(None, figsize=(1, 1))

@@ -23,8 +23,6 @@ import math
 
 import numpy as np
 
-from . import series
-
 WINDOW = 1.5        # each side, a factor in depth (fits.SHIFT)
 MIN_POINTS = 3      # a slope and a residual
 
@@ -37,10 +35,20 @@ def _clean(h, y):
 
 
 def slope(x: np.ndarray, z: np.ndarray) -> tuple[float, float]:
-    """(slope, standard error) of z against x by least squares (``series.slope``);
-    NaN where x does not vary, a NaN error with only two points."""
-    fitted = series.slope(x, z)
-    return (math.nan, math.nan) if fitted is None else fitted[:2]
+    """(slope, standard error) of z against x by least squares; NaN error
+    with only two points. The slope is ``series.slope``'s expression; the residuals are
+    taken about the means, where the fits take them about the intercept: the
+    two standard errors differ by ~1e-11 relative, and each is kept as the
+    published tables computed it."""
+    xm = x.mean()
+    sxx = float(np.sum((x - xm) ** 2))
+    if sxx == 0.0:
+        return math.nan, math.nan
+    b = float(np.sum((x - xm) * (z - z.mean())) / sxx)
+    resid = z - z.mean() - b * (x - xm)
+    dof = len(x) - 2
+    err = math.sqrt(float(np.sum(resid ** 2)) / dof / sxx) if dof > 0 else math.nan
+    return b, err
 
 
 def local_exponents(h, y, window: float = WINDOW,

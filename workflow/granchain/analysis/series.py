@@ -4,9 +4,10 @@ least-squares slope in log-log, and where a curve crosses a level.
 ``COLUMNS`` maps each fitted quantity to its column of ``peaks.csv`` (and the
 attribute of ``observables.Peaks``); the width is measured on the snapshots'
 lobes (``Peaks.width_depth``, ``width_grains``) and only interpolated to the
-probes in its ``width`` column. ``slope`` is the one least-squares line of
-``fits`` and ``local``; ``crossing`` the one interpolation in ln h of
-``crossover`` and of the asymptotics' statements.
+probes in its ``width`` column. ``slope`` is the least-squares line of the
+fits (``local.slope`` takes its residuals about the means, see there);
+``crossing`` the one interpolation in ln h of ``crossover`` and of the
+asymptotics' statements.
 """
 
 from __future__ import annotations

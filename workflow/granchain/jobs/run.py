@@ -104,6 +104,7 @@ def run_engines(prepared: Prepared, folder: Path, progress=lambda msg: None,
     progress(f"{'LAMMPS and the reference' if with_lammps else 'reference'}: "
              f"{pl.grains} grains, {pl.steps} steps of {pl.dt:.3g}")
     reference.warm_up()          # before LAMMPS's thread starts (Reference.warm_up says why)
+    plots.prepare()
     if not with_lammps:
         return Engines(reference.run(pl))
     ref = failure = None

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import imports
 from .names import PROBE_DUMP, SNAPSHOT_DUMP
 from .script import segment_snapshots
 from ..guard import suggested_timestep
@@ -36,10 +37,9 @@ def _why(exc: BaseException) -> str:
 
 
 def prepare() -> None:
-    """Import MDAnalysis now: its import sets an environment variable
-    (threadpoolctl's ``KMP_DUPLICATE_LIB_OK``), which must not happen while
-    LAMMPS's worker thread runs C code that reads the environment."""
-    import MDAnalysis.coordinates.LAMMPS  # noqa: F401
+    """Import MDAnalysis now, with the environment kept (``imports``): before
+    LAMMPS's worker thread starts."""
+    imports.quietly("MDAnalysis.coordinates.LAMMPS")
 
 
 def _universe(path: Path, columns: list[str]):

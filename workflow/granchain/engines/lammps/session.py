@@ -12,18 +12,17 @@ One session exists at a time in a process (a lock held from open to close),
 which is what MPI at the thread level granchain asks for requires (``mpi``).
 LAMMPS's errors become :class:`EngineError` with its own message.
 
-Opening the first session loads what LAMMPS changes process-wide before any
-worker thread exists: MPICH, MPI itself, and the ``lammps`` package (whose
-import sets ``LD_LIBRARY_PATH``; it is put back as it was).
+Opening the first session loads what LAMMPS needs process-wide before any
+worker thread exists: MPICH, MPI itself, and the ``lammps`` package (with the
+environment kept, ``imports``).
 """
 
 from __future__ import annotations
 
-import os
 import threading
 from pathlib import Path
 
-from . import mpi
+from . import imports, mpi
 from ...errors import EngineError
 
 _module = None
@@ -41,19 +40,12 @@ def load_lammps():
     except OSError as exc:
         raise EngineError(f"cannot load MPICH's {mpi.LIBRARY}: {exc}; install the package with "
                           "its dependencies (lammps[mpi])") from exc
-    before = os.environ.get("LD_LIBRARY_PATH")
     try:
-        import lammps
+        _module = imports.quietly("lammps")
     except (ImportError, OSError) as exc:
         raise EngineError(f"cannot load the LAMMPS Python module: {exc}; "
                           "install the package with its dependencies (lammps[mpi])") from exc
-    finally:        # the wheel's lammps/executable.py adds MPICH's folder at import
-        if before is None:
-            os.environ.pop("LD_LIBRARY_PATH", None)
-        elif os.environ.get("LD_LIBRARY_PATH") != before:
-            os.environ["LD_LIBRARY_PATH"] = before
-    _module = lammps
-    return lammps
+    return _module
 
 
 def _message(exc: BaseException) -> str:
