@@ -1,11 +1,16 @@
 """Shared factories and the test tiers.
 
-Tiers are registered markers (pyproject.toml): ``unit`` needs no LAMMPS (every
-test under ``tests/unit`` carries it), ``lammps`` runs the real engine on small
-chains, ``slow`` marks full-size validations and whole-job smoke runs.
+A test's tier is its folder, and each folder gives its tests the registered
+marker of its name (pyproject.toml) and no other: ``tests/unit`` needs no
+LAMMPS (``pytest -m unit`` is a loop of seconds), ``tests/lammps`` runs the
+real engine on small chains and whole commands in real processes,
+``tests/slow`` holds the full-size validations and whole-job smoke runs.
 ``pytest -m "not slow"`` is the quick loop; plain ``pytest`` runs everything.
 """
 
+import contextlib
+import dataclasses
+import io
 from pathlib import Path
 
 import pytest
@@ -13,7 +18,7 @@ from hypothesis import HealthCheck, settings
 
 from granchain import Scene, plan
 
-# Property tests (tests/engine/test_properties.py) draw the same examples on every run
+# Property tests (tests/unit/test_properties.py) draw the same examples on every run
 # (derandomize), so a failure in CI reproduces locally; no example database is
 # written and no per-example deadline applies (a LAMMPS run's wall time varies).
 # Each test sets its own max_examples; ``pytest --hypothesis-profile explore``
@@ -24,13 +29,43 @@ settings.register_profile("explore", parent=settings.get_profile("granchain"),
                           derandomize=False)
 settings.load_profile("granchain")
 
-UNIT = Path(__file__).parent / "unit"
+TIERS = ("unit", "lammps", "slow")
+HERE = Path(__file__).parent
 
 
 def pytest_collection_modifyitems(items):
     for item in items:
-        if UNIT in Path(item.fspath).parents:
-            item.add_marker(pytest.mark.unit)
+        tier = Path(item.fspath).relative_to(HERE).parts[0]
+        if tier not in TIERS:
+            raise pytest.UsageError(f"{item.nodeid}: a test lives in tests/unit, tests/lammps "
+                                    "or tests/slow, the folder of its tier")
+        item.add_marker(getattr(pytest.mark, tier))
+
+
+@dataclasses.dataclass
+class Ran:
+    """What a command did: its exit status and what it printed."""
+
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture
+def granchain_cli():
+    """``granchain`` run in this process (``cli.main``): its exit status, stdout
+    and stderr, as a ``Ran``; argparse's refusals exit through SystemExit."""
+    from granchain import cli
+
+    def run(*args) -> Ran:
+        out, err = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = cli.main([str(a) for a in args])
+            except SystemExit as exc:
+                code = exc.code if isinstance(exc.code, int) else 1
+        return Ran(code, out.getvalue(), err.getvalue())
+    return run
 
 
 @pytest.fixture

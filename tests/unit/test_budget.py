@@ -2,10 +2,7 @@
 
 The model's claims are checked against a converged solution (the fourth-order
 scheme at an eighth of the step, sampled finely) on small chains, where the
-reference integrator alone takes a second.
-"""
-
-import math
+reference integrator alone takes a second."""
 
 import numpy as np
 import pytest
@@ -13,9 +10,9 @@ import pytest
 from granchain.analysis import observables
 from granchain.engines import reference
 from granchain.model import budget
+from granchain.model import layout as layouts
 from granchain.model.plan import plan
 from granchain.model.scene import Scene
-from granchain.model import layout as layouts
 
 
 def _peaks(scene, scheme="verlet"):
@@ -51,36 +48,6 @@ def test_tighter_budget_costs_more_in_every_knob():
     # dt ~ sqrt(tolerance) while below the stability cap
     a, b = plan(Scene(tolerance=1e-5)), plan(Scene(tolerance=4e-5))
     assert b.dt / a.dt == pytest.approx(2.0, rel=1e-12)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("kw", [dict(p=1.5), dict(p=1.2), dict(p=2.0), dict(v_impulse=1e3)])
-def test_reference_at_the_budgets_choice_meets_the_tolerance(kw):
-    """The reference at the budget's step and cadence, against the converged
-    solution, on a short chain. The timestep model is fitted on chains of 1000
-    grains and more; here it under-predicts by up to 1.4x (measured 6.9e-5 to
-    8.0e-5 against the shares' 6.5e-5), so the bound is the tolerance less a
-    tenth, more than LAMMPS's engine error on 300 grains (~1e-6)."""
-    scene = Scene(grains=300, **kw)
-    dt = plan(scene).dt
-    fine = scene.replace(timestep=dt / 8, samples_per_period=256)
-    ref = _peaks(fine, "yoshida4")
-    err = _peak_error(_peaks(scene), ref)
-    assert err <= 0.9 * scene.tolerance, err
-
-
-@pytest.mark.slow
-def test_timestep_error_is_second_order_as_modelled():
-    scene = Scene(grains=300)
-    pl = plan(scene)
-    fine = scene.replace(timestep=pl.dt / 8, samples_per_period=256)
-    ref = _peaks(fine, "yoshida4")
-    e1 = _peak_error(_peaks(scene.replace(samples_per_period=256)), ref)
-    e2 = _peak_error(_peaks(scene.replace(timestep=pl.dt / 2, samples_per_period=256)), ref)
-    assert math.log2(e1 / e2) == pytest.approx(2.0, abs=0.3)
-    predicted = budget.timestep_error(pl.bounds.signal_omega, pl.dt, scene.p)
-    # C is fitted on 1000- and 3000-grain chains; a 300-grain chain sits 1.4x above it
-    assert predicted / 2 <= e1 <= 1.5 * predicted
 
 
 def test_sampling_error_model_bounds_the_quartic_refinement():

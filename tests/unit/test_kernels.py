@@ -16,8 +16,7 @@ from granchain.engines import reference
 from granchain.model import window
 from granchain.engines.reference import kernels
 
-pytestmark = [pytest.mark.unit,
-              pytest.mark.skipif(not kernels.available, reason="numba is not installed")]
+pytestmark = pytest.mark.skipif(not kernels.available, reason="numba is not installed")
 
 SCENES = {"3/2": Scene(grains=200, v_impulse=0.01), "2": Scene(grains=150, p=2.0, v_impulse=1.0),
           "1": Scene(grains=150, p=1.0), "1.2": Scene(grains=150, p=1.2, v_impulse=0.01)}

@@ -1,51 +1,18 @@
-"""What ``pip install .`` puts on a machine: the package ``granchain`` and its
-console script, and no top-level ``workflow`` module (a name two PyPI packages
-also install)."""
+"""The package's shape, as a maintainer relies on it: an import graph without
+cycles whose every import resolves, small modules that leave the process
+alone, one task runner, engines picked in the registry."""
 
-import subprocess
-import sys
-import zipfile
 from pathlib import Path
-
-import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.mark.slow
-def test_the_wheel_holds_granchain_only(tmp_path):
-    res = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", str(ROOT),
-                          "-w", str(tmp_path)], capture_output=True, text=True, timeout=600)
-    assert res.returncode == 0, res.stderr
-    (wheel,) = tmp_path.glob("granchain-*.whl")
-    with zipfile.ZipFile(wheel) as z:
-        names = z.namelist()
-        tops = {n.split("/")[0] for n in names}
-        entry = next(n for n in names if n.endswith("entry_points.txt"))
-        scripts = z.read(entry).decode()
-    assert tops == {"granchain", wheel.name.split("-")[0] + "-" + wheel.name.split("-")[1]
-                    + ".dist-info"}
-    assert "granchain = granchain.cli:main" in scripts
-    for sub in ("model", "engines", "analysis", "jobs"):
-        assert f"granchain/{sub}/__init__.py" in names
-
-
-def test_module_and_version_from_the_command_line():
-    from importlib.metadata import version
-    res = subprocess.run([sys.executable, "-m", "granchain", "--version"], capture_output=True,
-                         text=True, timeout=60)
-    assert res.returncode == 0 and res.stdout.strip() == f"granchain {version('granchain')}"
-    res = subprocess.run([sys.executable, "-m", "granchain", "--help"], capture_output=True,
-                         text=True, timeout=60)
-    assert res.returncode == 0
-    for command in ("run", "deck", "sweep", "reproduce", "bench", "stress"):
-        assert command in res.stdout
-
-
-# -- the package's shape: what a maintainer relies on --------------------------------
-
 PACKAGE = ROOT / "workflow" / "granchain"
+
+
 MAX_LINES = 600
+
+
 # the ways of running an engine; outside engines/ only the registry hands them out
 ENGINE_INTERNALS = ("granchain.engines.lammps.engine", "granchain.engines.lammps.session",
                     "granchain.engines.lammps.executable", "granchain.engines.reference.engine",

@@ -1,3 +1,6 @@
+"""The in-house integrator on small chains: exact limits, equilibrium, energy,
+sampling, forces, the window and batches."""
+
 import math
 
 import numpy as np
@@ -5,9 +8,9 @@ import pytest
 
 from granchain.engines import reference
 from granchain.model import contact
+from granchain.model import layout as layouts
 from granchain.model.plan import plan
 from granchain.model.scene import Scene
-from granchain.model import layout as layouts
 
 
 def _collide(p, v0=1.0, eta=5657.0, m=1.0, steps_per_contact=4000):
@@ -106,26 +109,6 @@ def test_without_forces_only_the_force_is_missing():
     pl = plan(s.replace(forces=False))
     assert np.array_equal(layouts.sensor_atoms(pl), np.unique(pl.statics.index(pl.schedule.probe_grains) + 1))
     assert len(layouts.sensor_atoms(plan(s))) > 2 * len(layouts.sensor_atoms(pl))
-
-
-def _final_error(scheme, k, ref, scene, T):
-    h = T / round(T / (plan(scene).dt / k))
-    r = reference.run(plan(scene.replace(timestep=h, duration=T)), scheme=scheme)
-    return np.abs(r.final_velocity - ref.final_velocity).max() / scene.v_impulse
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("scheme, order", [("verlet", 2), ("yoshida4", 4), ("gear3", 3)])
-def test_schemes_converge_at_their_order(scheme, order):
-    """Final velocities against the fourth-order scheme at 1/64 of the step: the
-    observed order (log2 of the error ratio at halved steps) is the scheme's;
-    Gear's settles from 3.5 towards 3 (its leading error term takes over)."""
-    s = Scene(grains=100, v_impulse=1e-2, duration=3.0)
-    dt = plan(s).dt
-    fine = reference.run(plan(s.replace(timestep=dt / 64)), scheme="yoshida4")
-    T = fine.steps * dt / 64
-    e1, e2 = (_final_error(scheme, k, fine, s, T) for k in (1, 2))
-    assert np.log2(e1 / e2) == pytest.approx(order, abs=0.6)
 
 
 def test_window_changes_nothing_but_rounding_and_saves_work():

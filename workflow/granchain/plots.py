@@ -76,14 +76,22 @@ def prepare() -> None:
     from matplotlib.backends import backend_agg  # noqa: F401
 
 
+_warm = False
+
+
 def warm_up():
-    """Draw a tiny figure once: the first draw loads fonts and the renderer."""
+    """Draw a tiny figure once per process: the first draw loads fonts and the
+    renderer (a run does it while LAMMPS runs, when its core is otherwise idle)."""
+    global _warm
+    if _warm:
+        return
     ax = _axes(None, figsize=(1, 1))
     ax.loglog([1, 2], [1, 2], "o", label="x")
     ax.set_xlabel("h")
     ax.legend()
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     FigureCanvasAgg(ax.figure).draw()
+    _warm = True
 
 
 def save(ax, path):

@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import platform
+from importlib import metadata
 import resource
 import subprocess
 from pathlib import Path
@@ -223,11 +224,12 @@ def git_commit() -> str | None:
 
 
 def versions(lammps_version: str | None) -> dict:
+    """The versions a run ran with (``scene.json``): granchain, Python, NumPy,
+    MDAnalysis (as installed: it is not imported for this) and LAMMPS's."""
     v = {"granchain": __version__, "python": platform.python_version(), "numpy": np.__version__}
     try:
-        import MDAnalysis
-        v["MDAnalysis"] = MDAnalysis.__version__
-    except ImportError:
+        v["MDAnalysis"] = metadata.version("MDAnalysis")
+    except metadata.PackageNotFoundError:
         pass
     if lammps_version:
         v["lammps"] = lammps_version
