@@ -1,7 +1,11 @@
-"""The reproduce pipeline on tiny chains: a killed run that resumes without
-recomputing, every file, stable tables."""
+"""The reproduce pipeline on tiny chains and a few of the paper's scenes: a
+killed run that resumes without recomputing, every file, stable tables. The
+figures are the quick plan's with fewer impulses and values of p (nine scenes
+of 60 grains, where the quick plan has 61), made by the library's
+``paper.reproduce`` in a process of its own."""
 
 import csv
+import dataclasses
 import json
 import os
 import signal
@@ -11,17 +15,28 @@ import time
 
 from granchain.jobs import paper, sweep
 
-GRAINS = "60"
+FIGURES = dataclasses.replace(paper.QUICK, grains=60, fig3_p=(1.5, 2.0),
+                              impulses=(1e-3, 1e-1, 1.0, 10.0), fig4_p=(1.2, 1.5),
+                              fig1_impulses=(1e-3, 1.0, 10.0), crossover_impulses=(1e-3, 1.0))
+PROGRAM = """
+import dataclasses, sys
+from pathlib import Path
+from granchain.jobs import paper
+figures = dataclasses.replace(paper.QUICK, **{fields!r})
+res = paper.reproduce(Path(sys.argv[1]), figures=figures, quiet=True,
+                      jobs=int(sys.argv[2]) if len(sys.argv) > 2 else None)
+print(res["computed"], "computed", res["cached"], "reused", len(res["failures"]), "failed")
+""".format(fields={f: getattr(FIGURES, f) for f in ("grains", "fig3_p", "impulses", "fig4_p",
+                                                     "fig1_impulses", "crossover_impulses")})
 
 
-def reproduce(out, *extra):
-    return [sys.executable, "-m", "granchain", "reproduce", "--quick", "--grains", GRAINS,
-            "--out", str(out), *extra]
+def reproduce(out, *jobs):
+    return [sys.executable, "-c", PROGRAM, str(out), *jobs]
 
 
 def test_killed_reproduce_resumes_and_writes_everything(tmp_path):
     out = tmp_path / "paper"
-    proc = subprocess.Popen(reproduce(out, "--jobs", "1", "--quiet"), stdout=subprocess.DEVNULL,
+    proc = subprocess.Popen(reproduce(out, "1"), stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
     index = out / sweep.INDEX_JSON
     finished, deadline = [], time.time() + 120
@@ -36,7 +51,7 @@ def test_killed_reproduce_resumes_and_writes_everything(tmp_path):
     assert len(finished) >= 3
     assert not (out / "README.md").exists()          # killed before the figures
     stamps = {k: (out / "scenes" / k / "scene.json").stat().st_mtime_ns for k in finished}
-    res = subprocess.run(reproduce(out, "--quiet"), capture_output=True, text=True, timeout=600)
+    res = subprocess.run(reproduce(out), capture_output=True, text=True, timeout=600)
     assert res.returncode == 0, res.stderr
     for k, t in stamps.items():
         assert (out / "scenes" / k / "scene.json").stat().st_mtime_ns == t
@@ -45,9 +60,9 @@ def test_killed_reproduce_resumes_and_writes_everything(tmp_path):
                  "fig4_exponents_vs_p.png", "crossover.png", "sweep.csv"):
         assert (out / name).stat().st_size > 0, name
     rows = list(csv.DictReader(open(out / "exponents.csv")))
-    assert len(rows) == len(paper.QUICK.scenes())
+    assert len(rows) == len(FIGURES.scenes()) == 9
     text = (out / "README.md").read_text()
     assert "| velocity | -0.2500 ± 0.0001 | -0.2500 (Eq. 22) |" in text
     # a rerun with everything stored computes nothing
     again = subprocess.run(reproduce(out), capture_output=True, text=True, timeout=300)
-    assert again.returncode == 0 and " 0 computed" in again.stdout
+    assert again.returncode == 0 and again.stdout.startswith("0 computed 9 reused 0 failed")

@@ -1,3 +1,5 @@
+import functools
+
 import numpy as np
 import pytest
 
@@ -12,18 +14,27 @@ from granchain.engines.lammps import table
 from granchain.model import layout as layouts
 
 
-def _table(pl, lay):
-    text = table.table_text(pl, lay).splitlines()
+@functools.cache
+def _table_of(scene):
+    """The header and rows of the scene's contact table, made once per scene
+    (several tests read the same one)."""
+    pl = plan(scene)
+    text = table.table_text(pl, layouts.layout(pl)).splitlines()
     start = text.index(names.TABLE_KEYWORD)
     header = text[start + 1].split()
-    rows = np.array([[float(x) for x in line.split()] for line in text[start + 3:]])
+    rows = np.array(" ".join(text[start + 3:]).split(), dtype=float).reshape(-1, 4)
     return header, rows
+
+
+def _table(scene):
+    header, rows = _table_of(scene)
+    return list(header), rows.copy()
 
 
 @pytest.mark.parametrize("p", [1.0, 1.2, 1.5, 2.0, 3.0])
 def test_table_force_is_minus_energy_derivative(p):
     pl = plan(Scene(grains=300, p=p))
-    _, rows = _table(pl, layouts.layout(pl))
+    _, rows = _table(pl.scene)
     r, e, f = rows[:, 1], rows[:, 2], rows[:, 3]
     # knots are even in g = r^2: the centred difference dE/dg is second order,
     # off by dg^2/6 times the third derivative, and F = -dE/dr = -2 r dE/dg
@@ -39,7 +50,7 @@ def test_table_force_is_minus_energy_derivative(p):
 def test_table_is_zero_at_contact_and_spans_the_overlaps():
     pl = plan(Scene(grains=300))
     lay = layouts.layout(pl)
-    header, rows = _table(pl, lay)
+    header, rows = _table(pl.scene)
     assert rows[-1, 1] == lay.diameter and rows[-1, 2] == 0.0 and rows[-1, 3] == 0.0
     assert lay.diameter - rows[0, 1] == pytest.approx(pl.bounds.max_overlap, rel=1e-12)
     assert header[:4] == ["N", str(lay.table_length), "RSQ", repr(float(rows[0, 1]))]
@@ -53,7 +64,7 @@ def test_table_and_coordinates_are_the_c_library_pow(p):
     import math
     pl = plan(Scene(grains=300, p=p))
     lay = layouts.layout(pl)
-    _, rows = _table(pl, lay)
+    _, rows = _table(pl.scene)
     delta = lay.diameter - rows[:, 1]
     eta = lay.classes[0]
     assert [eta * math.pow(d, p) for d in delta] == list(rows[:, 3])

@@ -1,11 +1,7 @@
-"""The compiled kernels against the NumPy specification, and the window.
-
-The kernels do the NumPy code's floating-point operations in the same order,
-so where the law has an exact fast path (p = 3/2, 2, 1: sqrt, products) the two
-agree to the last bit. For a general p NumPy's vectorised ``power`` and libm's
-``pow`` may round a force differently by one ulp; those differences, 1e-16 of a
-force each, add up over a run like a random walk, to ~1e-12 of the signal here
-(measured 5e-12): the bound 1e-10 allows twenty times that.
+"""The compiled kernels against the NumPy specification on short runs, and the
+window. Why the two agree bit for bit on the laws with a fast path and to
+rounding otherwise, and every scheme and law over whole runs:
+tests/slow/test_kernel_spec.py.
 """
 
 import numpy as np
@@ -18,8 +14,14 @@ from granchain.engines.reference import kernels
 
 pytestmark = pytest.mark.skipif(not kernels.available, reason="numba is not installed")
 
-SCENES = {"3/2": Scene(grains=200, v_impulse=0.01), "2": Scene(grains=150, p=2.0, v_impulse=1.0),
-          "1": Scene(grains=150, p=1.0), "1.2": Scene(grains=150, p=1.2, v_impulse=0.01)}
+SCENES = {"3/2": Scene(grains=200, v_impulse=0.01), "1.2": Scene(grains=150, p=1.2, v_impulse=0.01)}
+
+
+def _third(scene):
+    """The scene's plan over the first third of its run: the kernels do the same
+    arithmetic at every step, so a third of the steps (the window's growth
+    included) shows what the whole run would, at a third of the NumPy code's time."""
+    return plan(scene.replace(duration=plan(scene).schedule.run_time / 3))
 
 
 def _same(a, b):
@@ -30,25 +32,21 @@ def _same(a, b):
             and np.array_equal(a.final_velocity, b.final_velocity))
 
 
-@pytest.mark.parametrize("scheme", sorted(reference.SCHEMES))
-@pytest.mark.parametrize("law", ["3/2", "2", "1"])
-def test_compiled_is_the_numpy_code_bit_for_bit(scheme, law):
-    pl = plan(SCENES[law])
+@pytest.mark.parametrize("law", ["3/2", "1.2"])
+def test_compiled_is_the_numpy_code_on_a_short_run(law):
+    """Verlet over a third of the run, whole chain and windowed: bit for bit
+    where the law has an exact fast path, to rounding for a general p (every
+    scheme and law over whole runs: tests/slow/test_kernel_spec.py)."""
+    pl = _third(SCENES[law])
     for win in (False, True):
-        spec = reference.run(pl, scheme=scheme, window=win, kernel="numpy")
-        fast = reference.run(pl, scheme=scheme, window=win, kernel="compiled")
-        assert _same(spec, fast), (scheme, law, win)
+        spec = reference.run(pl, window=win, kernel="numpy")
+        fast = reference.run(pl, window=win, kernel="compiled")
+        if law == "3/2":
+            assert _same(spec, fast), win
+        else:
+            scale = np.abs(spec.trajectory.velocity).max()
+            assert np.abs(spec.trajectory.velocity - fast.trajectory.velocity).max() <= 1e-10 * scale
         assert spec.atom_steps == fast.atom_steps
-
-
-@pytest.mark.parametrize("scheme", sorted(reference.SCHEMES))
-def test_compiled_general_power_agrees_to_rounding(scheme):
-    pl = plan(SCENES["1.2"])
-    spec = reference.run(pl, scheme=scheme, kernel="numpy")
-    fast = reference.run(pl, scheme=scheme, kernel="compiled")
-    scale = np.abs(spec.trajectory.velocity).max()
-    assert np.abs(spec.trajectory.velocity - fast.trajectory.velocity).max() <= 1e-10 * scale
-    assert np.abs(spec.final_psi - fast.final_psi).max() <= 1e-10 * np.abs(spec.final_psi).max()
 
 
 def test_compiled_batch_rows_are_the_single_runs():
@@ -72,8 +70,10 @@ def _from_rest(pl, kernel):
 def test_window_is_bit_identical_from_the_exact_equilibrium(kernel):
     """Ahead of the front nothing moves to the last bit, so freezing it changes
     nothing: the windowed run equals the full one exactly, with the reference's
-    fine blocks and with the deck's (LAMMPS's) coarse ones."""
-    pl = plan(Scene(grains=600))
+    fine blocks and with the deck's (LAMMPS's) coarse ones (the NumPy code over
+    the run's first third)."""
+    scene = Scene(grains=600)
+    pl = plan(scene) if kernel == "compiled" else _third(scene)
     steps = pl.steps
     full = _from_rest(pl, kernel)
     reference.integrate(full, steps, lambda *a: None, [steps])

@@ -12,7 +12,7 @@ from hypothesis import assume, event, example, given, note, settings
 from hypothesis import strategies as st
 
 from granchain.engines import reference
-from granchain.engines.lammps import data, deck, names, readback, style, table
+from granchain.engines.lammps import data, deck, names, readback, style
 from granchain.engines.lammps.text import fmt
 from granchain.errors import InputError
 from granchain.model import contact
@@ -317,12 +317,12 @@ def test_read_back_reads_commands_not_comments():
         readback.read_back({**files, names.INPUT: text.replace(header, "#")})
 
 
-def test_read_back_of_a_generous_table_deck(monkeypatch):
+def test_read_back_of_a_generous_table_deck():
     """The benchmark's generous table (linear, even in r, from 0.1 D0') reads
     back too; fewer knots than its 1e6 keep the test fast."""
-    monkeypatch.setattr(table, "GENEROUS_POINTS", 3000)
     pl = plan(Scene(grains=40, compact_deck=False, p=2.0))
-    back = readback.read_back(deck.build(pl, style.Style(generous_table=True)))
+    back = readback.read_back(deck.build(pl, style.Style(generous_table=True,
+                                                         generous_points=3000)))
     assert (back["table_style"], back["table_spacing"]) == ("linear", "r")
     assert back["table_length"] == back["table_knots"] == 3000
     assert back["p"] == pytest.approx(pl.scene.p, rel=1e-12, abs=0)

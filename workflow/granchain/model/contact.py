@@ -6,6 +6,7 @@ so ``F = -dV/dr``. Separated grains (``delta <= 0``) feel nothing: the chain
 carries no tension.
 """
 
+import itertools
 import math
 
 import numpy as np
@@ -18,13 +19,18 @@ def portable_power(x, y: float) -> np.ndarray:
     the deck writes as text (the static overlaps behind the coordinates, the
     contact table) must be the same on every machine, so it is computed here."""
     x = np.asarray(x, dtype=float)
-    return np.fromiter((_pow(v, y) for v in x.ravel()), float, x.size).reshape(x.shape)
+    values = x.ravel().tolist()
+    try:
+        powers = list(map(math.pow, values, itertools.repeat(y, len(values))))
+    except OverflowError:       # NumPy's inf where it overflows, which the callers test for
+        powers = [_pow(v, y) for v in values]
+    return np.array(powers, dtype=float).reshape(x.shape)
 
 
 def _pow(x: float, y: float) -> float:
     try:
         return math.pow(x, y)
-    except OverflowError:       # NumPy's inf, which the callers test for
+    except OverflowError:
         return math.inf
 
 

@@ -118,15 +118,26 @@ def layout(plan: Plan) -> Layout:
             classes = list(dict.fromkeys(float(e) for e in st.etas))
             floor_type = len(keys) + 1
         atoms = types + [floor_type]
-        pairs = {}
-        for i in range(len(types)):
-            a, b = sorted((atoms[i], atoms[i + 1]))
-            pairs[(a, b)] = classes.index(float(st.etas[i]))
+        pairs = _pair_classes(atoms, st.etas, classes)
         return Layout(diameter=d0, types=floor_type - 1, skin=skin,
                       positions=z, table_length=_table_length(plan, d0),
                       atom_types=tuple(atoms), type_masses=tuple(float(m) for m in masses),
                       classes=tuple(classes),
-                      pair_classes=tuple((a, b, c) for (a, b), c in pairs.items()))
+                      pair_classes=pairs)
+
+
+def _pair_classes(atoms: list[int], etas: np.ndarray, classes: list[float]) -> tuple:
+    """``(a, b, class)`` for every pair of atom types ``a <= b`` that touch down
+    the chain, in the order they first touch, with the class of the last such
+    contact (contact i joins atoms i and i + 1, with stiffness ``etas[i]``)."""
+    a, b = np.asarray(atoms[:-1]), np.asarray(atoms[1:])
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    _, first, inverse = np.unique(lo * (max(atoms) + 1) + hi, return_index=True,
+                                  return_inverse=True)
+    last = np.zeros(len(first), dtype=int)
+    last[inverse] = np.arange(len(inverse))          # the last write wins
+    return tuple((int(lo[i]), int(hi[i]), classes.index(float(etas[last[j]])))
+                 for j, i in sorted(enumerate(first), key=lambda ji: ji[1]))
 
 
 def _table_length(plan: Plan, d0: float) -> int:

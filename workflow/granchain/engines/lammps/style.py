@@ -16,7 +16,7 @@ class Style:
     it once per segment); ``thermo_every`` computes
     and prints the energy that often; ``full_dump_every`` dumps every grain,
     all positions and velocities, that often; ``generous_table`` replaces the
-    scene's table with one linear table of ``GENEROUS_POINTS`` knots, even in r,
+    scene's table with one linear table of ``generous_points`` knots, even in r,
     over every overlap the geometry can hold.
     """
 
@@ -24,8 +24,8 @@ class Style:
     thermo_every: int = 0
     full_dump_every: int = 0
     generous_table: bool = False
+    generous_points: int = 1_000_000
 
 
 TAILORED = Style()
-GENEROUS_POINTS = 1_000_000
 GENEROUS_INNER = 0.1        # generous table: from r = 0.1 D0' (or half the tailored inner r) to D0'

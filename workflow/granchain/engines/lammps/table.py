@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .names import TABLE_KEYWORD
-from .style import GENEROUS_INNER, GENEROUS_POINTS, TAILORED, Style
+from .style import GENEROUS_INNER, TAILORED, Style
 from .text import fmt
 from ...model import contact
 from ...model.layout import Layout
@@ -18,7 +18,7 @@ def table_span(plan: Plan, lay: Layout, style: Style = TAILORED) -> tuple[float,
     d0 = lay.diameter
     if style.generous_table:     # wider than the tailored table, on a compact deck too
         inner = min(GENEROUS_INNER * d0, 0.5 * (d0 - plan.bounds.max_overlap))
-        return inner, GENEROUS_POINTS, "R"
+        return inner, style.generous_points, "R"
     return d0 - plan.bounds.max_overlap, lay.table_length, plan.scene.table_spacing.upper()
 
 
@@ -66,6 +66,7 @@ def table_text(plan: Plan, lay: Layout, style: Style = TAILORED) -> str:
         else:
             lines += ["", f"# eta = {fmt(eta)}"]
         lines += ["", table_keyword(k), header, ""]
-        lines += [f"{i + 1} {fmt(ri)} {fmt(ei)} {fmt(fi)}"
-                  for i, (ri, ei, fi) in enumerate(zip(r, e, f))]
+        # Python floats' repr is fmt's text, without a call per number
+        lines += [f"{i} {ri!r} {ei!r} {fi!r}"
+                  for i, (ri, ei, fi) in enumerate(zip(r.tolist(), e.tolist(), f.tolist()), 1)]
     return "\n".join(lines) + "\n"

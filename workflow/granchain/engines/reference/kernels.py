@@ -4,8 +4,8 @@ NumPy code of ``spec``.
 ``spec`` is the readable specification: ``contact_excess``,
 ``chain_acceleration``, ``step_verlet``, ``step_yoshida4`` and ``Gear3``. The
 kernels here do the same floating-point operations in the same order, one
-grain at a time, so they agree with it to the last bit (tests/unit/
-test_kernels.py holds them to that for every scheme and law). What they save
+grain at a time, so they agree with it to the last bit (tests/slow/
+test_kernel_spec.py holds them to that for every scheme and law). What they save
 is NumPy's per-call overhead and its temporary arrays: a block of steps
 between two observations runs in one call.
 

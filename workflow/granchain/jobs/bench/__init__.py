@@ -32,11 +32,13 @@ from .grid import (CONVERGED, CONVERGED_SAMPLES, SCENES, SMOKE_CONVERGED, SMOKE_
 from .parts import MPI_GRAINS, MPI_STEPS, NAIVE_GRAINS, batched, lammps_once, mpi, savings, throughput
 from ... import plots, store
 from ...engines import registry
-from ...engines.lammps.style import TAILORED
+from ...engines.lammps.style import TAILORED, Style
 from ...model.plan import plan as make_plan
 from ...model.scene import Scene
 
 __all__ = ["run", "dask_against_pool", "SCENES", "SMOKE_SCENES", "COLUMNS"]
+
+SMOKE_GENEROUS_POINTS = 100_000    # the smoke version's naive table (a tiny chain's)
 
 
 def _warm_up(work: Path):
@@ -91,7 +93,8 @@ def run(out: Path, smoke: bool = False, repeats: int | None = None, scenes=None,
             base, threshold=SMOKE_CONVERGED if smoke else CONVERGED)
         progress("savings: tailored against naive, then each saving alone")
         sav = savings(base, conv, work, repeats, progress,
-                      naive_grains=2 * make_plan(base).grains if smoke else NAIVE_GRAINS)
+                      naive_grains=2 * make_plan(base).grains if smoke else NAIVE_GRAINS,
+                      generous_points=SMOKE_GENEROUS_POINTS if smoke else Style.generous_points)
         progress("throughput: every engine with and without the window")
         thr = throughput(base, work, repeats, progress)
         progress(f"  compiled kernel alone {thr['kernel_limit']['atom_steps_per_s']:.3g} atom-steps/s")

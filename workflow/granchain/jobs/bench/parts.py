@@ -42,26 +42,30 @@ def lammps_once(plan: Plan, style: Style, folder: Path, ranks: int = 0):
     return res.wall_s, res.trajectory
 
 
-def _naive_style(plan: Plan, *only: str) -> Style:
+def _naive_style(plan: Plan, *only: str, points: int = Style.generous_points) -> Style:
     """The naive deck's extras (all of them, or only those named): energy every
     NAIVE_THERMO steps, every grain dumped at the probes' cadence, a rebuild
-    check every step, the generous table."""
+    check every step, the generous table (of ``points`` knots)."""
     fields = dict(neighbor_check=True, thermo_every=NAIVE_THERMO,
                   full_dump_every=NAIVE_DUMP_SAMPLES * plan.budget.sample_every,
                   generous_table=True)
-    return Style(**{k: v for k, v in fields.items() if not only or k in only})
+    chosen = {k: v for k, v in fields.items() if not only or k in only}
+    if chosen.get("generous_table"):
+        chosen["generous_points"] = points
+    return Style(**chosen)
 
 
 def savings(scene: Scene, conv: Converged, work: Path, repeats: int, progress,
-            naive_grains: int = NAIVE_GRAINS) -> dict:
+            naive_grains: int = NAIVE_GRAINS,
+            generous_points: int = Style.generous_points) -> dict:
     """The tailored deck against the naive one (timed once: it is long), and each
-    saving on its own."""
+    saving on its own; the naive deck's generous table has ``generous_points`` knots."""
     tailored = make_plan(scene)
     naive = make_plan(naive_scene(scene, naive_grains))
     sc = tailored.schedule
     cases = {
         "tailored": (tailored, TAILORED),
-        "naive": (naive, _naive_style(naive)),
+        "naive": (naive, _naive_style(naive, points=generous_points)),
         "chain length": (make_plan(scene.replace(grains=naive.grains, depth=sc.measured_depth,
                                                  duration=sc.run_time)), TAILORED),
         "run length": (make_plan(scene.replace(duration=max(
@@ -70,7 +74,7 @@ def savings(scene: Scene, conv: Converged, work: Path, repeats: int, progress,
         "dumps": (tailored, _naive_style(tailored, "full_dump_every")),
         "thermo": (tailored, _naive_style(tailored, "thermo_every")),
         "neighbour list": (tailored, _naive_style(tailored, "neighbor_check")),
-        "table": (tailored, _naive_style(tailored, "generous_table")),
+        "table": (tailored, _naive_style(tailored, "generous_table", points=generous_points)),
     }
     out = {}
     for name, (pl, style) in cases.items():

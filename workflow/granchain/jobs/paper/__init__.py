@@ -33,12 +33,13 @@ __all__ = ["reproduce", "CANONICAL_DECKS", "FULL", "PAPER", "QUICK", "Figures", 
 
 def reproduce(out, quick: bool = False, jobs: int | None = None, decks: Path | None = None,
               quiet: bool = False, grains: int | None = None, scheduler: str | None = None,
-              cluster: dict | None = None) -> dict:
+              cluster: dict | None = None, figures: Figures | None = None) -> dict:
     """Run the plan's scenes (reusing stored ones) and write every figure and table;
     ``grains`` replaces the plan's chain length; ``scheduler``/``cluster`` as
-    for ``sweep.run``."""
+    for ``sweep.run``; ``figures`` makes these figures instead of the plan's
+    (``figures_for``): fewer impulses or values of p, say."""
     t0 = time.perf_counter()
-    plan = figures_for(quick, grains)
+    plan = figures if figures is not None else figures_for(quick, grains)
     out = store.check_writable(out)
     scenes = plan.scenes()
     result = sweep.run(scenes, out, jobs=jobs, quiet=quiet, scheduler=scheduler, cluster=cluster)
