@@ -5,7 +5,8 @@ marker of its name (pyproject.toml) and no other: ``tests/unit`` needs no
 LAMMPS (``pytest -m unit`` is a loop of seconds), ``tests/lammps`` runs the
 real engine on small chains and whole commands in real processes,
 ``tests/slow`` holds the full-size validations and whole-job smoke runs.
-``pytest -m "not slow"`` is the quick loop; plain ``pytest`` runs everything.
+``pytest -m "not slow"`` is the quick loop; plain ``pytest`` runs everything,
+on every core (pytest-xdist; ``-n 0`` runs in this process).
 """
 
 import contextlib
@@ -33,6 +34,11 @@ TIERS = ("unit", "lammps", "slow")
 HERE = Path(__file__).parent
 
 
+def _shares_a_module_fixture(item) -> bool:
+    return any(d.scope == "module" for defs in item._fixtureinfo.name2fixturedefs.values()
+               for d in defs)
+
+
 def pytest_collection_modifyitems(items):
     for item in items:
         tier = Path(item.fspath).relative_to(HERE).parts[0]
@@ -40,6 +46,10 @@ def pytest_collection_modifyitems(items):
             raise pytest.UsageError(f"{item.nodeid}: a test lives in tests/unit, tests/lammps "
                                     "or tests/slow, the folder of its tier")
         item.add_marker(getattr(pytest.mark, tier))
+        if _shares_a_module_fixture(item):
+            # pytest-xdist (--dist loadgroup, pyproject.toml) keeps the tests of a module
+            # that share a module's fixture on one worker, which computes it once
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
 
 
 @dataclasses.dataclass

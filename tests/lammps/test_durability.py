@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from granchain import store
+from granchain import Scene, run, store
 from granchain.jobs import sweep
 
 # A child reaches the state the test waits for within seconds on any machine
@@ -65,10 +65,10 @@ def one_line_failure(res, *words):
 
 @pytest.fixture
 def earlier(tmp_path):
-    """A run folder holding a complete earlier run (100 grains), and its bytes."""
+    """A run folder holding a complete earlier run (100 grains), and its bytes
+    (made in this process: what the tests kill and fault is what comes after)."""
     out = tmp_path / "run"
-    res = granchain("run", *SCENE, "--out", str(out))
-    assert res.returncode == 0, res.stderr
+    assert run(Scene(grains=100, v_impulse=0.01, engine="reference"), out).ok
     return out, tree(out)
 
 

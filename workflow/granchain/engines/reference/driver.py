@@ -60,7 +60,7 @@ class State:
         self.gear = (Gear3(self.v, self.a, initial_jerk(first, self.psi, self.v), dt)
                      if scheme == "gear3" else None)
         if kernel == "compiled":
-            kernels.warm_up()
+            kernels.warm_up(scheme)
             st, grains = first.statics, self.psi.shape[-1]
 
             def per(values, size):   # a fresh writable array: one compiled signature

@@ -15,11 +15,11 @@ class Reference:
         self.name = self.scheme = scheme
 
     def warm_up(self) -> float:
-        """Compile the kernels (or load them from numba's cache) now; the seconds
-        it took (0 once done). A run calls it before LAMMPS's worker thread starts:
+        """Compile the scheme's kernel (or load it from numba's cache) now; the
+        seconds it took (0 once done). A run calls it before LAMMPS's worker thread starts:
         compiling switches the C library's locale (llvmlite's module printer sets
         LC_ALL to C and back), which no other thread may see mid-way."""
-        return kernels.warm_up()
+        return kernels.warm_up(self.scheme)
 
     def run(self, plan, folder=None, style=None, window=None, guarded: bool = True,
             kernel: str | None = None) -> EngineRun:

@@ -13,8 +13,9 @@ numba compiles the plain loops below to machine code with LLVM, in place, from
 the same source and for the same arrays; it is a pip wheel with no toolchain to
 install, and its on-disk cache (``cache=True``, in ``__pycache__`` beside this
 file) makes the compilation a one-off cost per installation. ``warm_up``
-compiles every kernel on a two-grain chain; ``first_call_s`` reports how long
-that took in this process (a cache hit takes well under a second).
+compiles a scheme's kernel (or every kernel) on a two-grain chain, once per
+process; ``first_call_s`` reports how long that took in this process (a cache
+hit takes about half a second per kernel).
 
 Laws (``LAW_*``): the exact fast paths ``delta * sqrt(delta)`` (p = 3/2),
 ``delta * delta`` (p = 2) and ``delta`` (p = 1), bit for bit the NumPy code;
@@ -181,19 +182,28 @@ def gear3(psi, v, a, e, r1, r2, r3, corrector, delta0, eta, f0, inv_d0, inv_m, p
 
 
 first_call_s: float | None = None
+KERNEL_OF = {"verlet": "verlet", "yoshida4": "verlet", "gear3": "gear3"}   # scheme -> kernel
+_warm: set[str] = set()
 
 
-def warm_up() -> float:
-    """Compile (or load from the cache) every kernel and law; returns the
-    seconds it took, also kept in ``first_call_s`` (0 once done, and without numba)."""
+def warm_up(scheme: str | None = None) -> float:
+    """Compile (or load from the cache) the kernel of ``scheme`` (None: every
+    kernel) for every law; returns the seconds it took (0 once done, and without
+    numba). ``first_call_s`` adds up those seconds over the process."""
     global first_call_s
-    if first_call_s is not None or not available:
+    wanted = set(KERNEL_OF.values()) if scheme is None else {KERNEL_OF[scheme]}
+    todo = wanted - _warm
+    if not todo or not available:
         return 0.0
     t0 = time.perf_counter()
     one = np.ones(2)
     for law, p in ((LAW_POWER, 1.2), (LAW_THREE_HALVES, 1.5), (LAW_SQUARE, 2.0), (LAW_LINEAR, 1.0)):
         rows = [np.zeros((1, 2)) for _ in range(7)]
-        verlet(*rows[:4], one, one, one, one, one, p, law, np.array([1e-3]), 1, 2, True)
-        gear3(*rows, np.ones(4), one, one, one, one, one, p, law, 1e-3, 1, 2, True)
-    first_call_s = time.perf_counter() - t0
-    return first_call_s
+        if "verlet" in todo:
+            verlet(*rows[:4], one, one, one, one, one, p, law, np.array([1e-3]), 1, 2, True)
+        if "gear3" in todo:
+            gear3(*rows, np.ones(4), one, one, one, one, one, p, law, 1e-3, 1, 2, True)
+    _warm.update(todo)
+    took = time.perf_counter() - t0
+    first_call_s = took + (first_call_s or 0.0)
+    return took
