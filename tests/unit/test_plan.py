@@ -50,6 +50,8 @@ OTHER = {
     "forces": ({}, False),
     "units": ({}, "si"),
     "chain": ({"units": "si", "grains": None, "gravity": 9.81, "v_impulse": 0.01}, STEEL),
+    "dissipation_time": ({"engine": "reference"}, 0.01),
+    "restitution": ({"engine": "reference"}, 0.9),
 }
 
 
@@ -67,7 +69,8 @@ def test_replace_is_safe_for_every_field(field):
     assert plan(replaced) == plan(built)
     if field != "chain":                           # a chain's scene counts no grains itself
         assert plan(replaced) != plan(base)        # the field takes effect
-    assert base.inputs()[field] == Scene(**{**BASE, **needs}).inputs()[field]   # base untouched
+    # base untouched (a field given only where it is, as dissipation's, absent from both)
+    assert base.inputs().get(field, "absent") == Scene(**{**BASE, **needs}).inputs().get(field, "absent")
 
 
 def test_a_replaced_p_is_planned_anew():

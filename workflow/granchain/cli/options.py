@@ -88,6 +88,10 @@ OPTIONS = {   # scene field -> help
     "crosscheck_tolerance": "largest allowed max|dv|/max|v| between LAMMPS and the reference "
                             "(default: the budget's engine share, 0.35 x tolerance)",
     "precompression": "constant downward force on grain 1, part of the static state (default 0)",
+    "dissipation_time": "viscoelastic contacts: the dissipation time A of every contact, "
+                        "F = eta (delta^p + A d(delta^p)/dt) (default: the materials', else none)",
+    "restitution": "constant-restitution contacts: every contact, the floor's included, "
+                   "dissipates so that a binary collision has restitution e, 0 < e <= 1",
 }
 UNITS_HELP = (" A dimensional value is in program units, or carries a unit ('8 mm', '0.5 m/s'); "
               "once one does, every one must.")

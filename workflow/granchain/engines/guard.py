@@ -67,9 +67,10 @@ class Guard:
         self.worst = 0.0          # largest relative energy error seen
         self.last = np.nan        # (E - E0) / impulse energy at the last check, signed
 
-    def check(self, psi, v, n: int | None = None) -> str | None:
+    def check(self, psi, v, n: int | None = None, work: float = 0.0) -> str | None:
         """``n``: grains from n on are where they started (a window), so only
-        grains and contacts before n are computed."""
+        grains and contacts before n are computed. ``work``: what the damping
+        has dissipated since the start, so that ``E + work`` is what stays."""
         self.last = np.nan
         full = len(psi)
         n = full if n is None or n >= full else int(n)
@@ -89,12 +90,12 @@ class Guard:
                                               contacts=n)[:n].sum()) + self._rest_energy[n]
             else:
                 e = float(energy.excess_energy(self.plan, psi, v))
-            self.last = (e - self.e0) / self.scale
+            self.last = (e + work - self.e0) / self.scale
             self.worst = max(self.worst, abs(self.last))
             return energy_cause(self.last)
         return None
 
-    def enforce(self, step: int, psi, v, n: int | None = None) -> None:
-        cause = self.check(psi, v, n)
+    def enforce(self, step: int, psi, v, n: int | None = None, work: float = 0.0) -> None:
+        cause = self.check(psi, v, n, work)
         if cause is not None:
             raise StabilityError(self.engine, cause, step, suggested_timestep(self.plan, self.dt))

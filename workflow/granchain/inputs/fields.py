@@ -23,11 +23,11 @@ from ..model.scene import PHYSICAL_GRAVITY, PHYSICAL_IMPULSE, Scene
 # dimensional inputs and what they measure
 DIMENSIONAL = {"mass": "mass", "diameter": "length", "eta": "hertz constant",
                "gravity": "acceleration", "v_impulse": "velocity", "timestep": "time",
-               "duration": "time", "precompression": "force"}
-ZERO_NEEDS_NO_UNIT = {"gravity", "v_impulse", "precompression"}
+               "duration": "time", "precompression": "force", "dissipation_time": "time"}
+ZERO_NEEDS_NO_UNIT = {"gravity", "v_impulse", "precompression", "dissipation_time"}
 EXAMPLES = {"mass": "2 g", "diameter": "8 mm", "eta": "6.6e9 N/m^1.5", "gravity": "9.81 m/s^2",
             "v_impulse": "0.5 m/s", "timestep": "1 us", "duration": "2 ms",
-            "precompression": "1 N"}
+            "precompression": "1 N", "dissipation_time": "0.5 us"}
 FROM_MATERIAL = ("mass", "eta")      # beads of a material: these follow from it
 
 

@@ -103,7 +103,7 @@ def run_engines(prepared: Prepared, folder: Path, progress=lambda msg: None,
     with_lammps = pl.scene.engine == "lammps"
     progress(f"{'LAMMPS and the reference' if with_lammps else 'reference'}: "
              f"{pl.grains} grains, {pl.steps} steps of {pl.dt:.3g}")
-    reference.warm_up()          # before LAMMPS's thread starts (Reference.warm_up says why)
+    reference.warm_up(pl)        # before LAMMPS's thread starts (Reference.warm_up says why)
     plots.prepare()
     if not with_lammps:
         return Engines(reference.run(pl))

@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from .dissipation import mixed_time
 from .materials import Material
 from ..errors import InputError
 
@@ -140,6 +141,26 @@ class Chain:
         out = [hertz_eta(radii[i], mats[i], radii[i + 1], mats[i + 1]) for i in range(len(radii) - 1)]
         out.append(hertz_eta(radii[-1], mats[-1], None, self.floor))
         return np.array(out)
+
+    def _integrated(self) -> list[Material]:
+        _, mats = self.beads()
+        return ([self.striker.material] if self.striker is not None else []) + list(mats)
+
+    @property
+    def dissipative(self) -> bool:
+        """Whether a bead, the striker or the floor has a dissipation time."""
+        mats = set(self._integrated()) | ({self.floor} if self.floor is not None else set())
+        return any(m.dissipation_time > 0 for m in mats)
+
+    def dissipation_times(self) -> np.ndarray:
+        """s, the viscoelastic A of every contact below an integrated grain, the
+        floor's last (``dissipation.mixed_time``: compliance-weighted)."""
+        mats = self._integrated()
+        below = mats[1:] + [self.floor]
+        return np.array([mixed_time(a.dissipation_time, a.compliance,
+                                    0.0 if b is None else b.dissipation_time,
+                                    0.0 if b is None else b.compliance)
+                         for a, b in zip(mats, below)])
 
     def record(self) -> dict:
         d, mats = self.beads()

@@ -19,18 +19,22 @@ from ..errors import InputError
 @dataclasses.dataclass(frozen=True)
 class Material:
     """An isotropic elastic solid: ``young_modulus`` E (Pa), ``poisson`` nu,
-    ``density`` rho (kg/m**3); ``name`` and ``source`` for the record."""
+    ``density`` rho (kg/m**3); ``name`` and ``source`` for the record;
+    ``dissipation_time`` the viscoelastic law's A (s, 0: elastic;
+    ``model.dissipation``)."""
 
     name: str
     young_modulus: float
     poisson: float
     density: float
     source: str = ""
+    dissipation_time: float = 0.0
 
     def __post_init__(self):
         check(f"{self.name}.young_modulus", self.young_modulus, "modulus")
         check(f"{self.name}.poisson", self.poisson, "poisson")
         check(f"{self.name}.density", self.density, "density")
+        check(f"{self.name}.dissipation_time", self.dissipation_time, "time")
 
     @property
     def compliance(self) -> float:
@@ -38,14 +42,20 @@ class Material:
         return (1.0 - self.poisson ** 2) / self.young_modulus
 
     def record(self) -> dict:
-        return dataclasses.asdict(self)
+        out = dataclasses.asdict(self)
+        if not self.dissipation_time:
+            del out["dissipation_time"]     # an elastic material's record as it always was
+        return out
 
 
 def check(name: str, value, kind: str) -> None:
     """Refuse a value no elastic solid has (``kind``: modulus, poisson, density)."""
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise InputError(name, value, "expected a finite number")
-    if kind == "poisson":
+    if kind == "time":
+        if value < 0:
+            raise InputError(name, value, "expected a dissipation time >= 0")
+    elif kind == "poisson":
         if not -1.0 < value < 0.5:
             raise InputError(name, value, "expected a Poisson's ratio inside (-1, 0.5)")
     elif not value > 0:

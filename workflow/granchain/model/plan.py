@@ -32,8 +32,9 @@ import math
 
 import numpy as np
 
-from . import budget, contact, energy
+from . import budget, contact, dissipation, energy
 from .chain import HERTZ_P
+from .dissipation import Damping
 from .scene import MAX_GRAINS, Scene
 from .travel import Travel
 from .values import Bounds, Budget, Plan, Schedule, Statics, frozen_array
@@ -80,6 +81,9 @@ def plan(scene: Scene) -> Plan:
         grains = chain.count
     else:
         grains = scene.grains
+    if scene.dissipative and scene.engine == "lammps":
+        raise InputError("engine", "lammps", "dissipative contacts run in the reference engine "
+                                             "(engine=reference); no LAMMPS deck carries them yet")
     if scene.pair == "granular" and chain is None:
         raise InputError("pair", "granular", "LAMMPS's granular Hertz contact needs beads of a "
                                              "material (a chain)")
@@ -94,7 +98,21 @@ def plan(scene: Scene) -> Plan:
     if scene.depth is not None and scene.depth > grains:
         raise InputError("depth", scene.depth, f"expected at most grains = {grains}")
     with refusing_extremes(scene):
-        return _plan(scene, _statics(scene, int(grains)))
+        st = _statics(scene, int(grains))
+        pl = _plan(scene, st)
+    return pl if not scene.dissipative else dataclasses.replace(pl, damping=_damping(scene, st))
+
+
+def _damping(s: Scene, st: Statics) -> Damping:
+    """The chain's damping in its integration units (``model.dissipation``)."""
+    if s.restitution is not None:
+        return dissipation.restitution(s.restitution, st.etas, st.masses, s.p)
+    if s.dissipation_time is not None:
+        a = s.dissipation_time if st.units is PROGRAM else s.dissipation_time / st.units.time
+        times = np.full(len(st.etas), float(a))
+    else:
+        times = s.chain.dissipation_times() / st.units.time
+    return dissipation.viscoelastic(times, st.etas, s.p)
 
 
 def _collapse(values: np.ndarray):

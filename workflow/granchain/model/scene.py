@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from . import budget
+from . import budget, dissipation
 from .chain import Chain
 from ..errors import InputError
 
@@ -96,6 +96,11 @@ class Scene:
     chain counts them). precompression: a constant downward force on grain 1,
     part of the static state. ``Scene.beads(chain, ...)`` makes a physical scene
     with physical defaults.
+
+    dissipation_time: the viscoelastic law's A for every contact (program time,
+    or s in SI), over the materials' own; restitution: the constant-restitution
+    law's e for every contact, the floor's included (``model.dissipation``).
+    ``None`` (the default) leaves them out of the record.
     """
 
     p: float = 1.5
@@ -124,6 +129,8 @@ class Scene:
     precompression: float = 0.0
     window: bool = True
     forces: bool = True
+    dissipation_time: float | None = None
+    restitution: float | None = None
 
     def __post_init__(self):
         _finite("tolerance", self.tolerance, positive=True)
@@ -178,6 +185,22 @@ class Scene:
         if self.chain is not None and not isinstance(self.chain, Chain):
             raise InputError("chain", self.chain, "expected a model.chain.Chain")
         _finite("precompression", self.precompression, nonnegative=True, span=MAGNITUDES)
+        if self.dissipation_time is not None:
+            dissipation.check_time("dissipation_time", self.dissipation_time)
+        if self.restitution is not None:
+            dissipation.check_restitution("restitution", self.restitution)
+            if self.dissipation_time is not None:
+                raise InputError("restitution", self.restitution,
+                                 "give a restitution or a dissipation time, not both")
+
+    @property
+    def dissipative(self) -> bool:
+        """Whether any contact may dissipate (the plan says which and how)."""
+        if self.restitution is not None:
+            return self.restitution < 1.0
+        if self.dissipation_time is not None:
+            return self.dissipation_time > 0.0
+        return self.chain is not None and self.chain.dissipative
 
     @classmethod
     def beads(cls, chain: Chain, **inputs) -> "Scene":
@@ -198,6 +221,11 @@ class Scene:
         out = {}
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
+            if f.name in OPTIONAL_FIELDS and value is None:
+                continue          # absent where not given: the records of earlier runs hold
+            if f.name == "dissipation_time" or f.name == "restitution":
+                out[f.name] = float(value)
+                continue
             if f.name == "chain":
                 value = None if value is None else value.record()
             elif value is not None and not isinstance(value, (bool, str)):
@@ -206,4 +234,5 @@ class Scene:
         return out
 
 
+OPTIONAL_FIELDS = ("dissipation_time", "restitution")   # recorded only when given
 INTEGER_FIELDS = tuple(f.name for f in dataclasses.fields(Scene) if f.type in ("int", "int | None"))

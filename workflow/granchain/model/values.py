@@ -11,6 +11,7 @@ import dataclasses
 import numpy as np
 
 from . import budget
+from .dissipation import Damping
 from .scene import Scene
 from .travel import Travel
 from .units import PROGRAM, Units
@@ -184,6 +185,7 @@ class Plan(_Value):
     budget: Budget
     schedule: Schedule
     travel: Travel = dataclasses.field(compare=False, repr=False)
+    damping: Damping | None = dataclasses.field(default=None, compare=False, repr=False)
 
     @property
     def grains(self) -> int:

@@ -53,14 +53,20 @@ class State:
         if kernel not in KERNELS or (kernel == "compiled" and not kernels.available):
             raise ValueError(f"kernel must be one of {', '.join(KERNELS)} (compiled needs numba)")
         first = plans[0]
+        self.damping = first.damping
+        if self.damping is not None and scheme == "gear3":
+            raise ValueError("gear3 takes no velocity-dependent force: a dissipative chain runs "
+                             "with verlet or yoshida4")
         self.scheme, self.dt, self.kernel = scheme, dt, kernel
         self.accel = acceleration_function(first)
         self.psi, self.v = initial_state(plans)
-        self.a = self.accel(self.psi, np.empty_like(self.psi))
+        self.a = self.accel(self.psi, np.empty_like(self.psi), None, self.v)
+        # the work the damping has done on each row since t = 0 (None: no damping)
+        self.work = None if self.damping is None else np.zeros(self.psi.shape[0])
         self.gear = (Gear3(self.v, self.a, initial_jerk(first, self.psi, self.v), dt)
                      if scheme == "gear3" else None)
         if kernel == "compiled":
-            kernels.warm_up(scheme)
+            kernels.warm_up(scheme, self.damping is not None)
             st, grains = first.statics, self.psi.shape[-1]
 
             def per(values, size):   # a fresh writable array: one compiled signature
@@ -75,6 +81,10 @@ class State:
             self.scratch = np.empty_like(self.psi)
             self.corrector = np.array(Gear3.CORRECTOR)
             self.dts = np.array([w * dt for w in (W1, W0, W1)] if scheme == "yoshida4" else [dt])
+            if self.damping is not None:
+                q = float(self.damping.exponent)
+                self.damped = (per(self.damping.coefficient, len(delta0)), q, kernels.weight_code(q))
+                self.before = np.empty_like(self.psi)
 
     @property
     def grains(self) -> int:
@@ -86,7 +96,11 @@ class State:
             return
         if self.kernel == "compiled":
             n = self.grains if n is None else min(n, self.grains)
-            if self.gear is None:
+            if self.work is not None:
+                kernels.verlet_damped(self.psi, self.v, self.a, self.scratch, self.accel.prev,
+                                      self.accel.both, self.before, self.work, *self.model,
+                                      *self.damped, self.dts, steps, n, True)
+            elif self.gear is None:
                 kernels.verlet(self.psi, self.v, self.a, self.scratch, *self.model, self.dts,
                                steps, n, True)
             else:
@@ -97,6 +111,10 @@ class State:
         stepper = (self.gear.step if self.gear is not None
                    else step_verlet if self.scheme == "verlet" else step_yoshida4)
         n = None if n is None or n >= self.grains else n
+        if self.work is not None:
+            for _ in range(steps):
+                stepper(self.psi, self.v, self.a, self.accel, self.dt, n, self.work)
+            return
         for _ in range(steps):
             stepper(self.psi, self.v, self.a, self.accel, self.dt, n)
 
@@ -236,7 +254,8 @@ def run_batch(plans, steps=None, scheme: str = "verlet", window: bool | list = F
             if step <= rec.steps:
                 rec.take(step, psi[j], v[j])
                 if guards and (step % GUARD_EVERY == 0 or step == rec.steps):
-                    guards[j].enforce(step, psi[j], v[j], n)   # grains from n on never moved
+                    work = 0.0 if state.work is None else float(state.work[j])
+                    guards[j].enforce(step, psi[j], v[j], n, work)   # grains from n on never moved
 
     atom_steps = integrate(state, total, observe, stops, window or None)
     wall = (_time.perf_counter() - t0) / len(plans)

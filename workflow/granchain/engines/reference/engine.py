@@ -14,12 +14,12 @@ class Reference:
     def __init__(self, scheme: str):
         self.name = self.scheme = scheme
 
-    def warm_up(self) -> float:
-        """Compile the scheme's kernel (or load it from numba's cache) now; the
-        seconds it took (0 once done). A run calls it before LAMMPS's worker thread starts:
+    def warm_up(self, plan=None) -> float:
+        """Compile the kernel of the scheme (and of ``plan``'s damping) or load it
+        from numba's cache now; the seconds it took (0 once done). A run calls it before LAMMPS's worker thread starts:
         compiling switches the C library's locale (llvmlite's module printer sets
         LC_ALL to C and back), which no other thread may see mid-way."""
-        return kernels.warm_up(self.scheme)
+        return kernels.warm_up(self.scheme, plan is not None and plan.damping is not None)
 
     def run(self, plan, folder=None, style=None, window=None, guarded: bool = True,
             kernel: str | None = None) -> EngineRun:

@@ -158,6 +158,107 @@ def verlet(psi, v, a, e, delta0, eta, f0, inv_d0, inv_m, p, law, dts, steps, n, 
                                 floor)
 
 
+WEIGHT_POWER, WEIGHT_HALF, WEIGHT_QUARTER, WEIGHT_LINEAR, WEIGHT_STEP = 0, 1, 2, 3, 4
+
+
+def weight_code(q: float) -> int:
+    """The kernel's code for the damping's weight ``delta ** q`` (``spec.weight_function``)."""
+    return {0.5: WEIGHT_HALF, 0.25: WEIGHT_QUARTER, 1.0: WEIGHT_LINEAR,
+            0.0: WEIGHT_STEP}.get(float(q), WEIGHT_POWER)
+
+
+@_jit
+def _weight(d, q, code):
+    if code == 1:
+        return np.sqrt(d)
+    if code == 2:
+        return np.sqrt(np.sqrt(d))
+    if code == 3:
+        return d
+    if code == 4:
+        return 1.0 if d > 0.0 else 0.0
+    return d ** q
+
+
+@_jit
+def _damped_contact(d, rate, eta, c0, f0, p, law, q, code):
+    """One damped contact: its excess force and its damping force, in the order
+    of ``spec.damped_excess``."""
+    el = _law(d, p, law) * eta
+    w = _weight(d, q, code) * c0
+    w *= rate
+    total = max(el + w, 0.0)
+    return total - f0, total - el
+
+
+@_jit
+def _rates(v, out, n, floor):
+    """Each contact's rate of compression into ``out`` (``spec``'s ``accel.rates``);
+    returns how many contacts."""
+    full = v.shape[0]
+    inner = n if n < full else full - 1
+    for j in range(inner):
+        out[j] = v[j] - v[j + 1]
+    if n >= full and floor:
+        out[full - 1] = v[full - 1]
+        return full
+    return inner
+
+
+@_jit
+def _accelerate_damped(psi, v, a, e, prev, both, delta0, eta, f0, inv_m, p, law, c0, q, code,
+                       n, floor):
+    """``_accelerate`` with each contact's damping (``spec.damped_excess``; the
+    general law as ``delta ** p``, as the NumPy code has it); ``prev`` holds the
+    damping forces of the last call and takes this one's, ``both`` their sum."""
+    full = psi.shape[0]
+    inner = n if n < full else full - 1
+    for j in range(inner):
+        d = max(delta0[j] + (psi[j] - psi[j + 1]), 0.0)
+        e[j], damp = _damped_contact(d, v[j] - v[j + 1], eta[j], c0[j], f0[j], p, law, q, code)
+        both[j] = prev[j] + damp
+        prev[j] = damp
+    if n >= full and floor:          # the last grain on the floor
+        j = full - 1
+        d = max(delta0[j] + psi[j], 0.0)
+        e[j], damp = _damped_contact(d, v[j], eta[j], c0[j], f0[j], p, law, q, code)
+        both[j] = prev[j] + damp
+        prev[j] = damp
+    a[0] = -e[0] * inv_m[0] if (inner > 0 or floor) else 0.0
+    last = n if (n < full or floor) else full - 1
+    for i in range(1, last):
+        a[i] = (e[i - 1] - e[i]) * inv_m[i]
+    if n == full and not floor and full > 1:
+        a[full - 1] = e[full - 2] * inv_m[full - 1]
+
+
+@_jit
+def verlet_damped(psi, v, a, e, prev, both, before, work, delta0, eta, f0, inv_d0, inv_m, p, law,
+                  c0, q, code, dts, steps, n, floor):
+    """``verlet`` with damped contacts: the forces see the half-step velocity
+    (as LAMMPS's do), and ``work[b]`` gains what each substep's damping took
+    (``spec.step_verlet``); ``prev``, ``both`` and ``before`` are per-contact
+    scratch rows."""
+    for b in range(psi.shape[0]):
+        x, u, f, scratch, last, pair, r0 = psi[b], v[b], a[b], e[b], prev[b], both[b], before[b]
+        for _ in range(steps):
+            for dt in dts:
+                half = 0.5 * dt
+                _rates(u, r0, n, floor)
+                for i in range(n):
+                    u[i] += half * f[i]
+                    x[i] += dt * u[i]
+                _accelerate_damped(x, u, f, scratch, last, pair, delta0, eta, f0, inv_m, p,
+                                   law, c0, q, code, n, floor)
+                for i in range(n):
+                    u[i] += half * f[i]
+                contacts = _rates(u, scratch, n, floor)
+                power = 0.0
+                for j in range(contacts):
+                    power += pair[j] * ((scratch[j] + r0[j]) * 0.5)
+                work[b] += half * power
+
+
 @_jit
 def gear3(psi, v, a, e, r1, r2, r3, corrector, delta0, eta, f0, inv_d0, inv_m, p, law, dt,
           steps, n, floor):
@@ -186,12 +287,14 @@ KERNEL_OF = {"verlet": "verlet", "yoshida4": "verlet", "gear3": "gear3"}   # sch
 _warm: set[str] = set()
 
 
-def warm_up(scheme: str | None = None) -> float:
+def warm_up(scheme: str | None = None, damped: bool = False) -> float:
     """Compile (or load from the cache) the kernel of ``scheme`` (None: every
-    kernel) for every law; returns the seconds it took (0 once done, and without
-    numba). ``first_call_s`` adds up those seconds over the process."""
+    kernel; ``damped``: the damped one) for every law; returns the seconds it
+    took (0 once done, and without numba). ``first_call_s`` adds up those
+    seconds over the process."""
     global first_call_s
-    wanted = set(KERNEL_OF.values()) if scheme is None else {KERNEL_OF[scheme]}
+    wanted = set(KERNEL_OF.values()) | {"verlet_damped"} if scheme is None else \
+        {"verlet_damped" if damped else KERNEL_OF[scheme]}
     todo = wanted - _warm
     if not todo or not available:
         return 0.0
@@ -203,6 +306,10 @@ def warm_up(scheme: str | None = None) -> float:
             verlet(*rows[:4], one, one, one, one, one, p, law, np.array([1e-3]), 1, 2, True)
         if "gear3" in todo:
             gear3(*rows, np.ones(4), one, one, one, one, one, p, law, 1e-3, 1, 2, True)
+        if "verlet_damped" in todo:
+            for q, code in ((0.5, WEIGHT_HALF), (0.3, WEIGHT_POWER)):
+                verlet_damped(*rows[:7], np.zeros(1), one, one, one, one, one, p, law, one, q,
+                              code, np.array([1e-3]), 1, 2, True)
     _warm.update(todo)
     took = time.perf_counter() - t0
     first_call_s = took + (first_call_s or 0.0)

@@ -78,30 +78,101 @@ def contact_excess(delta0: np.ndarray, eta, p: float):
         out -= f0[:n]
         return out
     excess.equilibrium = f0          # F(delta0), per contact
+    excess.law = law
     return excess
 
 
-def chain_acceleration(delta0: np.ndarray, eta, p: float, mass, floor: bool = True):
-    """A pure function ``accel(psi, out, n=None) -> out``, the right side of Eq. 6 over m.
+def weight_function(q: float):
+    """``weight(delta, out)``: ``delta**q``, the damping's dependence on the
+    overlap (``model.dissipation``), with the exact paths of its usual
+    exponents; q = 0 weighs a closed contact 1 and an open one 0."""
+    if q == 0.5:
+        return lambda d, out: np.sqrt(d, out=out)
+    if q == 0.25:
+        def quarter(d, out):
+            np.sqrt(d, out=out)
+            np.sqrt(out, out=out)
+        return quarter
+    if q == 1.0:
+        def linear(d, out):
+            out[...] = d
+        return linear
+    if q == 0.0:
+        def step(d, out):
+            np.greater(d, 0.0, out=out, casting="unsafe")
+        return step
+    return lambda d, out: np.power(d, q, out=out)
+
+
+def damped_excess(delta0: np.ndarray, eta, p: float, damping):
+    """``contact_excess`` with the damping of ``damping`` (``model.dissipation.Damping``):
+    ``excess(dpsi, out, rate, power, prev)`` writes ``max(F(delta) + c0 delta**q
+    rate, 0) - F(delta0)``. ``prev`` holds each contact's damping force
+    ``D = F_total - F(delta)`` of the last call and takes this call's; ``both``
+    gets ``D_prev + D``, the damping of a Verlet step's two kicks
+    (``step_verlet``)."""
+    elastic = contact_excess(delta0, eta, p)
+    f0 = elastic.equilibrium
+    weight = weight_function(damping.exponent)
+    c0 = np.asarray(damping.coefficient, float)
+    delta0 = np.asarray(delta0, float)
+    law = elastic.law
+    buffers = {}
+
+    def excess(dpsi, out, rate, both, prev):
+        n = dpsi.shape[-1]
+        bufs = buffers.get(dpsi.shape)
+        if bufs is None:
+            bufs = buffers[dpsi.shape] = (np.empty(dpsi.shape), np.empty(dpsi.shape),
+                                          np.empty(dpsi.shape))
+        delta, el, w = bufs
+        np.add(delta0[:n], dpsi, out=delta)
+        np.maximum(delta, 0.0, out=delta)
+        law(delta, el)
+        el *= _first(eta, n)
+        weight(delta, w)
+        w *= c0[:n]
+        w *= rate
+        np.add(el, w, out=out)
+        np.maximum(out, 0.0, out=out)
+        np.subtract(out, el, out=w)
+        np.add(prev, w, out=both)
+        prev[...] = w
+        out -= f0[:n]
+        return out
+    excess.equilibrium = f0
+    return excess
+
+
+def chain_acceleration(delta0: np.ndarray, eta, p: float, mass, floor: bool = True,
+                       damping=None):
+    """A pure function ``accel(psi, out, n=None, v=None) -> out``, the right side
+    of Eq. 6 over m.
 
     ``delta0`` holds the static overlap of each contact: N of them with a fixed
     floor under the last grain (``psi_{N+1} = 0``), N - 1 for a free chain.
     ``eta`` (per contact) and ``mass`` (per grain) are numbers or arrays.
     ``psi`` is (N,) or (B, N), one chain per row. With ``n`` only grains
     ``1..n`` are computed, grain n + 1 held where it is (``out[..., n:]`` is
-    left as it was).
+    left as it was). With ``damping`` (``model.dissipation.Damping``) the
+    forces depend on the velocities ``v`` too; ``accel.prev`` holds each
+    contact's damping force of the last call and ``accel.both`` its sum with
+    the call before (``damped_excess``); ``accel.rates(v, n)`` the contacts'
+    rates of compression.
     """
-    excess = contact_excess(np.asarray(delta0, float), eta, p)
+    delta0 = np.asarray(delta0, float)
+    excess = (contact_excess(delta0, eta, p) if damping is None
+              else damped_excess(delta0, eta, p, damping))
     inv_m = 1.0 / mass
     buffers = {}
 
-    def accel(psi, out, n=None):
+    def accel(psi, out, n=None, v=None):
         full = psi.shape[-1]
         n = full if n is None or n >= full else n
         key = psi.shape[:-1] + (n,)
         if key not in buffers:
-            buffers[key] = (np.empty(key), np.empty(key))
-        dpsi, e = buffers[key]
+            buffers[key] = (np.empty(key), np.empty(key), np.empty(key))
+        dpsi, e, dv = buffers[key]
         if n < full:
             np.subtract(psi[..., :n], psi[..., 1:n + 1], out=dpsi)
         else:
@@ -109,7 +180,14 @@ def chain_acceleration(delta0: np.ndarray, eta, p: float, mass, floor: bool = Tr
             if floor:
                 dpsi[..., -1] = psi[..., -1]
         contacts = n if (n < full or floor) else full - 1
-        excess(dpsi[..., :contacts], e[..., :contacts])
+        if damping is None:
+            excess(dpsi[..., :contacts], e[..., :contacts])
+        else:
+            rates(v, n, dv)
+            if accel.prev is None or accel.prev.shape != psi.shape:
+                accel.prev, accel.both = np.zeros(psi.shape), np.zeros(psi.shape)
+            excess(dpsi[..., :contacts], e[..., :contacts], dv[..., :contacts],
+                   accel.both[..., :contacts], accel.prev[..., :contacts])
         o = out[..., :n]
         o[..., 0] = -e[..., 0]
         np.subtract(e[..., :n - 1], e[..., 1:n], out=o[..., 1:n])
@@ -117,33 +195,63 @@ def chain_acceleration(delta0: np.ndarray, eta, p: float, mass, floor: bool = Tr
             o[..., -1] = e[..., full - 2]
         o *= _first(inv_m, n)
         return out
+    def rates(v, n=None, out=None):
+        """Each contact's rate of compression ``v_n - v_{n+1}`` (the floor's: the
+        last grain's velocity), over the contacts ``accel`` computes."""
+        full = v.shape[-1]
+        n = full if n is None or n >= full else n
+        out = np.zeros(v.shape[:-1] + (n,)) if out is None else out
+        if n < full:
+            np.subtract(v[..., :n], v[..., 1:n + 1], out=out)
+        else:
+            np.subtract(v[..., :-1], v[..., 1:], out=out[..., :full - 1])
+            if floor:
+                out[..., -1] = v[..., -1]
+        return out[..., :n if (n < full or floor) else full - 1]
+
+    accel.prev = accel.both = None
+    accel.rates = rates
+    accel.damped = damping is not None
     return accel
 
 
 def acceleration_function(plan: Plan):
-    """``chain_acceleration`` for the plan's chain on its floor."""
+    """``chain_acceleration`` for the plan's chain on its floor (with its damping)."""
     st = plan.statics
-    return chain_acceleration(st.overlaps, st.eta, plan.scene.p, st.mass)
+    return chain_acceleration(st.overlaps, st.eta, plan.scene.p, st.mass, damping=plan.damping)
 
 
-def step_verlet(psi, v, a, accel, dt, n=None):
+def step_verlet(psi, v, a, accel, dt, n=None, work=None):
     """One velocity-Verlet step in place, as LAMMPS fix nve does it (on grains
-    ``:n`` only, when given)."""
+    ``:n`` only, when given). A damped ``accel`` sees the half-step velocity,
+    as LAMMPS's forces do, and ``work`` (one per row) gains what the two kicks'
+    damping forces took from the kinetic energy, ``dt / 2 sum (D_n + D_{n+1})
+    rate``, at the rates of the step's mean velocity ``(v_n + v_{n+1}) / 2``:
+    the exact split of the step's change of kinetic energy, so that ``E + work``
+    keeps the undamped scheme's energy error."""
     sl = np.s_[..., :n]
+    before = None if work is None else accel.rates(v, n).copy()
     v[sl] += 0.5 * dt * a[sl]
     psi[sl] += dt * v[sl]
-    accel(psi, a, n)
+    accel(psi, a, n, v)
     v[sl] += 0.5 * dt * a[sl]
+    if work is not None:
+        mean = accel.rates(v, n)
+        mean += before
+        mean *= 0.5
+        contacts = mean.shape[-1]
+        work += (0.5 * dt) * np.sum(accel.both[..., :contacts] * mean, axis=-1)
 
 
 W1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
 W0 = 1.0 - 2.0 * W1
 
 
-def step_yoshida4(psi, v, a, accel, dt, n=None):
-    """One fourth-order symplectic step: Verlet substeps of w1 dt, w0 dt, w1 dt."""
+def step_yoshida4(psi, v, a, accel, dt, n=None, work=None):
+    """One fourth-order symplectic step: Verlet substeps of w1 dt, w0 dt, w1 dt
+    (with damping, first order in the damping like each substep)."""
     for w in (W1, W0, W1):
-        step_verlet(psi, v, a, accel, w * dt, n)
+        step_verlet(psi, v, a, accel, w * dt, n, work)
 
 
 class Gear3:
