@@ -17,6 +17,10 @@ the chain from the top::
     velocity = "0.5 m/s"
     [floor]
     material = "brass"             # a flat of a material, or: rigid = true
+    dissipation_time = "0.2 us"    # in a segment, the striker or the floor: its viscoelastic A
+
+Top level, ``dissipation_time`` sets every contact's A and ``restitution = e``
+makes every contact a constant-restitution one (``model.dissipation``).
 
 Every field is checked the way its option is, and errors name the field (for
 a scene file, the file and the field, ``chain.toml: grains[2].diameter``).
@@ -86,13 +90,17 @@ def _named(label: str, make):
 
 
 def _material(spec: dict, table, where: str):
+    """The material a segment, the striker or the floor names or describes, with its
+    own ``dissipation_time`` where it gives one."""
     if "material" in spec:
         extra = {"young_modulus", "poisson", "density"} & set(spec)
         if extra:
             raise InputError(f"{where}.{sorted(extra)[0]}", spec[sorted(extra)[0]],
                              "give a material or its properties, not both")
-        return _builtin.lookup(str(spec["material"]), table, f"{where}.material")
-    props = {k: spec[k] for k in ("young_modulus", "poisson", "density", "source") if k in spec}
+        found = _builtin.lookup(str(spec["material"]), table, f"{where}.material")
+        return _materials.with_dissipation(found, spec, where)
+    props = {k: spec[k] for k in ("young_modulus", "poisson", "density", "source",
+                                  "dissipation_time") if k in spec}
     return _materials.from_fields(where, props, where)
 
 
@@ -110,7 +118,7 @@ def _chain(doc: dict, table, label: str) -> Chain:
     for i, spec in enumerate(segments, start=1):
         where = f"{label}: grains[{i}]"
         known = {"count", "diameter", "material", "young_modulus", "poisson", "density", "source",
-                 "taper"}
+                 "taper", "dissipation_time"}
         unknown = sorted(set(spec) - known)
         if unknown:
             raise InputError(f"{where}.{unknown[0]}", spec[unknown[0]],

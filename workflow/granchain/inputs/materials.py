@@ -17,24 +17,45 @@ from ..errors import InputError
 from ..model.materials import BUILT_IN, Material
 
 FIELDS = {"young_modulus": "pressure", "density": "density"}
+EXAMPLE = {"pressure": "200 GPa", "density": "7.8 g/cm^3", "time": "0.5 us"}
 
 
 def _number_or_quantity(name: str, value, dimension: str) -> float:
     if isinstance(value, bool):
         raise InputError(name, value, "expected a number with a unit")
     if isinstance(value, (int, float)):
+        if dimension == "time" and value == 0:
+            return 0.0
         raise InputError(name, value, f"a material's {name.rsplit('.', 1)[-1]} needs a unit "
-                                      f"(e.g. {'200 GPa' if dimension == 'pressure' else '7.8 g/cm^3'})")
+                                      f"(e.g. {EXAMPLE[dimension]})")
     if not isinstance(value, str):
         raise InputError(name, value, "expected a number with a unit")
     return quantities.parse(name, value, dimension)
+
+
+def dissipation_time(where: str, value) -> float:
+    """A material's viscoelastic A, in s (a time with its unit; 0 needs none)."""
+    t = _number_or_quantity(where, value, "time")
+    if t < 0:
+        raise InputError(where, value, "expected a dissipation time >= 0")
+    return t
+
+
+def with_dissipation(material: Material, spec: dict, where: str) -> Material:
+    """``material`` with the ``dissipation_time`` of ``spec`` (a segment, the striker
+    or the floor), where it gives one."""
+    if "dissipation_time" not in spec:
+        return material
+    import dataclasses
+    return dataclasses.replace(material, dissipation_time=dissipation_time(
+        f"{where}.dissipation_time", spec["dissipation_time"]))
 
 
 def from_fields(name: str, fields: dict, where: str) -> Material:
     """A material from ``young_modulus``, ``poisson``, ``density`` (strings with
     units, Poisson's ratio a number) and an optional ``source``; ``where`` names
     the place for errors (``materials.toml: [steel]``)."""
-    known = {"young_modulus", "poisson", "density", "source"}
+    known = {"young_modulus", "poisson", "density", "source", "dissipation_time"}
     unknown = sorted(set(fields) - known)
     if unknown:
         raise InputError(f"{where}.{unknown[0]}", fields[unknown[0]],
@@ -46,6 +67,9 @@ def from_fields(name: str, fields: dict, where: str) -> Material:
     poisson = fields["poisson"]
     if isinstance(poisson, str):
         raise InputError(f"{where}.poisson", poisson, "expected a plain number inside (-1, 0.5)")
+    if "dissipation_time" in fields:
+        values["dissipation_time"] = dissipation_time(f"{where}.dissipation_time",
+                                                      fields["dissipation_time"])
     try:
         return Material(name=name, poisson=poisson, source=str(fields.get("source", where)),
                         **values)

@@ -82,9 +82,15 @@ def plan(scene: Scene) -> Plan:
     else:
         grains = scene.grains
     if scene.dissipative and scene.engine == "lammps":
-        raise InputError("engine", "lammps", "dissipative contacts run in the reference engine "
-                                             "(engine=reference); no LAMMPS deck carries them yet")
-    if scene.pair == "granular" and chain is None:
+        if scene.pair == "lepton":
+            raise InputError("pair", "lepton", "a dissipative contact's force depends on the "
+                                               "velocities, which lepton's expression cannot see: "
+                                               "pair granular carries it (pair table becomes it)")
+        if scene.p != HERTZ_P:
+            raise InputError("engine", "lammps", "LAMMPS carries dissipative contacts in its "
+                                                 "granular Hertz model, p = 1.5 only: for another p "
+                                                 "use engine=reference")
+    if scene.pair == "granular" and chain is None and not scene.dissipative:
         raise InputError("pair", "granular", "LAMMPS's granular Hertz contact needs beads of a "
                                              "material (a chain)")
     if grains is None:

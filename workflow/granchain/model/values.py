@@ -192,6 +192,15 @@ class Plan(_Value):
         return self.statics.grains
 
     @property
+    def pair(self) -> str:
+        """The LAMMPS formulation a run uses: the scene's, except that a dissipative
+        chain's ``table`` is LAMMPS's granular Hertz contact, the one pair style
+        whose damping is clipped as the reference's (docs/dissipation.md)."""
+        if self.damping is not None and self.scene.pair == "table":
+            return "granular"
+        return self.scene.pair
+
+    @property
     def dt(self) -> float:
         return self.budget.timestep
 

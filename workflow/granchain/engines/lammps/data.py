@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from .text import fmt
 from ...model.layout import Layout
 from ...model.plan import Plan
@@ -29,5 +31,21 @@ def data_text(plan: Plan, lay: Layout) -> str:
         "Atoms # atomic",
         "",
     ]
+    if plan.damping is not None:       # spheres of the contact distance, each of its type's mass
+        return sphere_data_text(plan, lay, lines[:lines.index("Masses")])
     lines += [f"{i + 1} {t} 0 0 {fmt(zi)}" for i, (t, zi) in enumerate(zip(lay.atom_types, z))]
+    return "\n".join(lines) + "\n"
+
+
+def sphere_data_text(plan: Plan, lay: Layout, head: list[str]) -> str:
+    """The damped deck's atoms (``atom_style sphere``): diameter the layout's
+    contact distance, density its type's mass over that sphere (the floor's a
+    ``FLOOR_MASS_FACTOR`` heavier: a contact with it has the grain's mass as m_eff)."""
+    from .script import FLOOR_MASS_FACTOR
+    d0 = lay.diameter
+    volume = math.pi * d0 ** 3 / 6.0
+    masses = list(lay.type_masses[:-1]) + [FLOOR_MASS_FACTOR * max(lay.type_masses[:-1])]
+    lines = head + ["Atoms # sphere", ""]
+    lines += [f"{i + 1} {t} {fmt(d0)} {fmt(masses[t - 1] / volume)} 0 0 {fmt(zi)}"
+              for i, (t, zi) in enumerate(zip(lay.atom_types, lay.positions))]
     return "\n".join(lines) + "\n"

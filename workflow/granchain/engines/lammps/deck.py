@@ -29,13 +29,19 @@ from ...model.layout import Layout, layout
 from ...model.plan import Plan
 
 
+def _beads(plan: Plan) -> bool:
+    """Whether the deck is the granular one of beads in SI (``granular``); a
+    dissipative chain of equal grains is the compact deck in the granular contact."""
+    return plan.pair == "granular" and plan.scene.chain is not None
+
+
 def build(plan: Plan, style: Style = TAILORED, lay: Layout | None = None) -> dict[str, str]:
     """Every file of the deck, by name."""
     lay = layout(plan) if lay is None else lay
-    if plan.scene.pair == "granular":
+    if _beads(plan):
         return granular.build_files(plan, lay)
     files = {INPUT: input_text(plan, lay, style), DATA: data_text(plan, lay)}
-    if plan.scene.pair == "table":
+    if plan.pair == "table":
         files[TABLE] = table_text(plan, lay, style)
     files.update(schedule_files(plan))
     return files
@@ -45,7 +51,7 @@ def script(plan: Plan, folder: Path, style: Style = TAILORED, lay: Layout | None
     """The deck's input script with every file it names under ``folder``, by
     absolute path: what a session runs (the deck written there is ``build``'s)."""
     lay = layout(plan) if lay is None else lay
-    if plan.scene.pair == "granular":
+    if _beads(plan):
         return granular.input_text(plan, lay, folder)
     return input_text(plan, lay, style, folder)
 

@@ -113,7 +113,7 @@ def _span(steps) -> str:
 def _scales(plan) -> tuple[float, float]:
     """Velocity and length of the dumps in the run's units: the granular deck
     writes SI, every other deck the run's units."""
-    if plan.scene.pair != "granular":
+    if plan.pair != "granular" or plan.scene.chain is None:
         return 1.0, 1.0
     u = plan.statics.units
     return 1.0 / u.velocity, 1.0 / u.length

@@ -85,7 +85,7 @@ class Running:
     def energy(self, reference_error: float | None = None) -> dict:
         """The run's energy record, judged (``log.check_energy``; StabilityError
         past the threshold); the granular deck tallies no contact energy."""
-        if self.plan.scene.pair == "granular":
+        if self.plan.pair == "granular":
             return {"status": "not recorded", "max_rel_error": None,
                     "reason": "pair granular tallies no contact energy"}
         return log.check_energy(self.plan, self.table_length, *log.read_log(self.folder / LOG),

@@ -29,6 +29,9 @@ from pathlib import Path
 from .names import DATA, INPUT
 from .script import runs, schedule_files, segment_lines, window_setup
 from .text import filename, fmt
+from ...model.chain import hertz_eta
+from .damping import DAMPING_MODEL, damping_coefficient
+from ...model.dissipation import mixed_time
 from ...model.layout import sensor_atoms
 from ...model.window import engine_blocks
 
@@ -36,8 +39,15 @@ SKIN = 0.1            # neighbour skin: this fraction of the smallest diameter
 
 
 def _beads(plan):
-    """Diameters (m), materials, and species index of every integrated grain."""
+    """Diameters (m), materials, and species index of every integrated grain; equal
+    grains without a material (a dissipative chain of the paper's kind) are one
+    species of material None."""
     chain = plan.scene.chain
+    if chain is None:
+        st = plan.statics
+        d = np.asarray(st.diameters, float) * st.units.length
+        kinds = [(float(d[0]), None)]
+        return d, [None] * len(d), [1] * len(d), kinds
     d, mats = chain.beads()
     d, mats = list(d), list(mats)
     if chain.striker is not None:
@@ -61,6 +71,19 @@ def positions(plan, lay) -> tuple[np.ndarray, float]:
     return z - shift, wall - shift
 
 
+def _density(plan, d: float, material) -> float:
+    """kg/m**3 of a grain of diameter ``d`` (m): its material's, or the scene's mass
+    over the sphere's volume."""
+    if material is not None:
+        return material.density
+    st = plan.statics
+    return float(st.masses[-1]) * st.units.mass / (np.pi * d ** 3 / 6.0)
+
+
+def _mass(plan, d: float, material) -> float:
+    return _density(plan, d, material) * np.pi * d ** 3 / 6.0
+
+
 def data_text(plan, lay) -> str:
     """The beads' data file: SI diameters, densities and centres, a striker first if any."""
     d, mats, types, kinds = _beads(plan)
@@ -70,9 +93,53 @@ def data_text(plan, lay) -> str:
              "the floor is a wall", "", f"{len(z)} atoms", f"{len(kinds)} atom types", "",
              f"{fmt(-half)} {fmt(half)} xlo xhi", f"{fmt(-half)} {fmt(half)} ylo yhi",
              f"{fmt(z[0] - half)} {fmt(wall + half)} zlo zhi", "", "Atoms # sphere", ""]
-    lines += [f"{i + 1} {t} {fmt(di)} {fmt(m.density)} 0 0 {fmt(zi)}"
+    lines += [f"{i + 1} {t} {fmt(di)} {fmt(_density(plan, di, m))} 0 0 {fmt(zi)}"
               for i, (t, di, m, zi) in enumerate(zip(types, d, mats, z))]
     return "\n".join(lines) + "\n"
+
+
+def _time(plan, a, b) -> float:
+    """The viscoelastic A (s) of a contact of materials ``a`` and ``b`` (None: the
+    scene's own time, or a rigid floor)."""
+    s, u = plan.scene, plan.statics.units
+    if s.dissipation_time is not None:
+        return s.dissipation_time * (1.0 if s.units == "si" else u.time)
+    return mixed_time(a.dissipation_time, a.compliance,
+                      0.0 if b is None else b.dissipation_time, 0.0 if b is None else b.compliance)
+
+
+def _stiffness(plan, r1: float, m1, r2: float | None, m2) -> float:
+    """LAMMPS's ``hertz`` k_n of a contact (F = k_n sqrt(R_eff) delta**(3/2), SI)."""
+    r_eff = r1 if r2 is None else r1 * r2 / (r1 + r2)
+    if m1 is None:                                     # the scene's own eta
+        st = plan.statics
+        eta = float(st.etas[-1 if r2 is None else 0]) * st.units.scale_p(plan.scene.p)
+    else:
+        eta = hertz_eta(r1, m1, r2, m2)
+    return eta / np.sqrt(r_eff)
+
+
+def damped_contacts(plan, kinds, last, floor_eta_material) -> tuple[list[str], str]:
+    """The pair_coeff lines of every pair of species and the wall's contact model
+    of a dissipative chain: LAMMPS's ``hertz`` with its k_n, the damping of
+    ``model.dissipation`` and ``limit_damping`` (no attraction), as the reference has them."""
+    model = DAMPING_MODEL[plan.damping.law]
+    tail = f"tangential linear_nohistory 0.0 0.0 damping {model} limit_damping"
+    lines = []
+    for i, (di, mi) in enumerate(kinds, start=1):
+        for j, (dj, mj) in enumerate(kinds, start=1):
+            if j < i:
+                continue
+            kn = _stiffness(plan, 0.5 * di, mi, 0.5 * dj, mj)
+            m1, m2 = _mass(plan, di, mi), _mass(plan, dj, mj)
+            a = _time(plan, mi, mj) if plan.damping.law == "viscoelastic" else 0.0
+            damp = damping_coefficient(plan, kn, m1 * m2 / (m1 + m2), a)
+            lines.append(f"pair_coeff      {i} {j} hertz {fmt(kn)} {fmt(damp)} {tail}")
+    d_last, m_last = last
+    kn = _stiffness(plan, 0.5 * d_last, m_last, None, floor_eta_material)
+    a = _time(plan, m_last, floor_eta_material) if plan.damping.law == "viscoelastic" else 0.0
+    damp = damping_coefficient(plan, kn, _mass(plan, d_last, m_last), a)
+    return lines, f"hertz {fmt(kn)} {fmt(damp)} {tail}"
 
 
 def input_text(plan, lay, folder: Path | None = None) -> str:
@@ -82,8 +149,20 @@ def input_text(plan, lay, folder: Path | None = None) -> str:
     d, mats, types, kinds = _beads(plan)
     _, wall = positions(plan, lay)
     last = mats[-1]
-    c_floor = 0.0 if chain.floor is None else chain.floor.compliance
-    e_wall = 2.0 / (last.compliance + c_floor)
+    floor = None if chain is None else chain.floor
+    if plan.damping is not None:
+        pairs, wall_model = damped_contacts(plan, kinds, (float(d[-1]), last), floor)
+        header = ("# N = {n}, SI units; every contact damped ({law}, limit_damping: never "
+                  "attractive), the floor a damped wall").format(n=plan.grains, law=plan.damping.law)
+    else:
+        c_floor = 0.0 if floor is None else floor.compliance
+        e_wall = 2.0 / (last.compliance + c_floor)
+        pairs = [f"pair_coeff      {t} {t} hertz/material {fmt(m.young_modulus)} 0.0 "
+                 f"{fmt(m.poisson)} tangential linear_nohistory 0.0 0.0"
+                 for t, (_, m) in enumerate(kinds, start=1)]
+        wall_model = f"hertz/material {fmt(e_wall)} 0.0 0.0 tangential linear_nohistory 0.0 0.0"
+        header = (f"# N = {plan.grains}, SI units; the floor is a wall of E = {fmt(e_wall)} Pa, "
+                  "nu = 0: the contact of")
     probes = " ".join(str(int(g)) for g in st.index(plan.schedule.probe_grains) + 1)
     sensors = " ".join(str(int(a)) for a in sensor_atoms(plan))
     n = plan.grains
@@ -94,7 +173,7 @@ def input_text(plan, lay, folder: Path | None = None) -> str:
                    f"fix             press pressed addforce 0.0 0.0 {fmt(st.precompression * u.force)}"]
     lines = [
         "# granchain: a chain of beads in LAMMPS's own Hertz contact (pair granular, hertz/material)",
-        f"# N = {n}, SI units; the floor is a wall of E = {fmt(e_wall)} Pa, nu = 0: the contact of",
+        header,
         "# the last bead with a flat of the floor's material (see granchain.engines.lammps.granular)",
         "units           si",
         "atom_style      sphere",
@@ -105,8 +184,7 @@ def input_text(plan, lay, folder: Path | None = None) -> str:
         f"read_data       {filename(DATA, folder)}",
         "",
         "pair_style      granular",
-        *[f"pair_coeff      {t} {t} hertz/material {fmt(m.young_modulus)} 0.0 {fmt(m.poisson)} "
-          "tangential linear_nohistory 0.0 0.0" for t, (_, m) in enumerate(kinds, start=1)],
+        *pairs,
         f"neighbor        {fmt(SKIN * float(np.min(d)))} bin",
         "neigh_modify    every 1 delay 0 check yes",
         "",
@@ -117,8 +195,7 @@ def input_text(plan, lay, folder: Path | None = None) -> str:
         *window_setup(blocks),
         f"fix             gravity {'moving' if blocks else 'chain'} gravity "
         f"{fmt(st.gravity * u.acceleration)} vector 0.0 0.0 1.0",
-        f"fix             floor chain wall/gran granular hertz/material {fmt(e_wall)} 0.0 0.0 "
-        f"tangential linear_nohistory 0.0 0.0 zplane NULL {fmt(wall)}",
+        f"fix             floor chain wall/gran granular {wall_model} zplane NULL {fmt(wall)}",
         *pressed,
         "compute         disp sensors displace/atom",
         f"velocity        top set 0.0 0.0 {fmt(st.velocity * u.velocity)} units box",

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .damping import DAMPING_MODEL, damping_coefficient
 from .names import DATA, PROBE_DUMP, SCHEDULE, SNAPSHOT_DUMP, TABLE, TABLE_KEYWORD, FULL_DUMP
 from .style import TAILORED, Style
 from .table import table_keyword, table_span
@@ -180,6 +181,33 @@ def _pair_lines(plan: Plan, lay: Layout, style: Style, folder: Path | None) -> l
             *[f"pair_coeff      {a} {b} {table} {table_keyword(c)} {cut}" for a, b, c in others]]
 
 
+FLOOR_MASS_FACTOR = 1e20   # the damped deck's floor atom: m_eff of its contact is the grain's, exactly
+
+
+def _granular_lines(plan: Plan, lay: Layout) -> list[str]:
+    """The contact of a dissipative chain of equal grains on the compact deck:
+    LAMMPS's ``hertz`` with each class's k_n for the layout's contact distance,
+    the damping of ``model.dissipation`` and ``limit_damping`` (granular.py
+    says how they map), every pair that touches set on its own (the floor's
+    contact has the grain's own mass as m_eff)."""
+    d0, dm = lay.diameter, plan.damping
+    tail = f"tangential linear_nohistory 0.0 0.0 damping {DAMPING_MODEL[dm.law]} limit_damping"
+    floor = lay.grain_types + 1
+    masses = lay.type_masses
+    a = float(dm.times[0]) if dm.law == "viscoelastic" else 0.0
+
+    def coeff(c, m_eff):
+        kn = lay.classes[c] / np.sqrt(0.25 * d0)
+        return f"hertz {fmt(kn)} {fmt(damping_coefficient(plan, kn, m_eff, a))} {tail}"
+    lines = [f"pair_style      granular {fmt(d0)}",
+             f"pair_coeff      * * {coeff(0, 0.5 * masses[0])}"]
+    for t1, t2, c in lay.pair_classes:
+        m_eff = masses[t1 - 1] if t2 == floor else \
+            masses[t1 - 1] * masses[t2 - 1] / (masses[t1 - 1] + masses[t2 - 1])
+        lines.append(f"pair_coeff      {t1} {t2} {coeff(c, m_eff)}")
+    return lines
+
+
 def _extra_output(plan: Plan, style: Style, folder: Path | None) -> list[str]:
     pressed = " f_press" if plan.statics.precompression > 0.0 else ""
     lines = [
@@ -204,6 +232,7 @@ def setup_text(plan: Plan, lay: Layout, style: Style = TAILORED, windowed: bool 
     ``windowed=False``: the whole chain integrated, whatever the scene's window."""
     scene, st = plan.scene, plan.statics
     n = plan.grains
+    damped = plan.damping is not None        # the granular contact (``_granular_lines``)
     blocks = engine_blocks(plan) if windowed else None
     probes = " ".join(str(int(g)) for g in st.index(plan.schedule.probe_grains) + 1)
     sensors = " ".join(str(int(a)) for a in sensor_atoms(plan))
@@ -237,13 +266,14 @@ def setup_text(plan: Plan, lay: Layout, style: Style = TAILORED, windowed: bool 
         f"# contact distance {fmt(d0)}: grain n is shifted by (n-1)*(D0 - {fmt(d0)}), which",
         "# leaves every overlap, force and velocity as they are and keeps coordinates small",
         "units           lj",
-        "atom_style      atomic",
+        f"atom_style      {'sphere' if damped else 'atomic'}",
         "atom_modify     map array",
         "boundary        f f m",   # z shrink-wraps: a grain thrown upward is never lost
+        *(["comm_modify     vel yes"] if damped else []),
         "processors      1 1 *",
         f"read_data       {filename(DATA, folder)}",
         "",
-        *_pair_lines(plan, lay, style, folder),
+        *(_granular_lines(plan, lay) if damped else _pair_lines(plan, lay, style, folder)),
         # Neighbours never change: grains that are not neighbours stay beyond
         # cutoff + skin or are excluded by type. When no contact can open, the
         # list built as each segment starts holds every pair that can touch;

@@ -1,0 +1,84 @@
+"""Dissipative contacts in LAMMPS (pair granular, hertz with damping viscoelastic
+or coeff_restitution and limit_damping), cross-checked against the reference:
+the example scene files, the paper's chain with constant restitution, a bead
+bouncing on the floor against the closed forms, and a cross-check that fails
+when the damping is 1 % off."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from granchain import Scene, inputs, plan
+from granchain.engines import registry
+from granchain.engines.lammps import damping as lammps_damping
+from granchain.jobs import run as pipeline
+from granchain.model import dissipation
+
+SCENES = Path(__file__).resolve().parents[2] / "docs" / "scenes"
+ETA = 5657.0
+
+
+@pytest.mark.parametrize("name", ["damped", "bouncing"])
+def test_the_example_scene_files_run_and_crosscheck(tmp_path, name):
+    scene = inputs.load_file(SCENES / f"{name}.toml")
+    assert scene.dissipative
+    rec = pipeline.run(scene, tmp_path / name)
+    assert rec.ok, rec.failure
+    assert rec.crosscheck["status"] == "passed"
+    assert rec.crosscheck["max_rel_velocity_diff"] < rec.crosscheck["tolerance"]
+
+
+@pytest.mark.parametrize("damping", [dict(restitution=0.9), dict(dissipation_time=1e-3)])
+def test_the_papers_chain_with_damped_contacts_crosschecks(tmp_path, damping):
+    # the compact deck in LAMMPS's granular contact: same geometry as the table deck's,
+    # so LAMMPS's rounding is the same (measured 2e-6 at 1000 grains)
+    pl = plan(Scene(grains=600, v_impulse=1e-3, **damping))
+    assert pl.pair == "granular"
+    rec = pipeline.run(pl, tmp_path / "chain")
+    assert rec.ok, rec.failure
+    assert rec.crosscheck["max_rel_velocity_diff"] < 3.5e-5
+
+
+def lammps_bounce(tmp_path, v, **damping) -> float:
+    """Restitution of one grain thrown at the floor in LAMMPS (no gravity)."""
+    scene = Scene(grains=1, gravity=0.0, v_impulse=v, probes=4, snapshots=0, **damping)
+    contact_time = 3.22 * (1.0 / (ETA ** 2 * v)) ** 0.2
+    pl = plan(scene.replace(duration=3.0 * contact_time))
+    res = registry.get("lammps").run(pl, tmp_path / f"b{v:g}")
+    traj = res.trajectory
+    return float(-traj.velocity[-1, 0] / v)
+
+
+def test_a_bead_bounces_off_the_floor_with_the_laws_restitution(tmp_path):
+    # constant restitution at three speeds, to the step's error (1e-3 asked; the
+    # reference's is 1.1e-4 at the plan's step)
+    got = [lammps_bounce(tmp_path, v, restitution=0.8) for v in (1e-3, 1e-1, 10.0)]
+    assert np.allclose(got, 0.8, atol=1e-3), got
+    # viscoelastic: LAMMPS's eta_n0 mapping against the clipped collision (b = 0.19)
+    a, v = 0.01, 1e-2
+    _, b = dissipation.ramirez(a, ETA, 1.0, v)
+    assert lammps_bounce(tmp_path, v, dissipation_time=a) == pytest.approx(
+        dissipation.collision(float(b), 0.5, 1.5), abs=3e-4)
+
+
+def test_a_damping_one_percent_off_fails_the_crosscheck(tmp_path, monkeypatch):
+    real = lammps_damping.damping_coefficient
+
+    def off(plan, kn, m_eff, a):
+        return real(plan, kn, m_eff, a) * 1.01
+    monkeypatch.setattr(lammps_damping, "damping_coefficient", off)
+    import granchain.engines.lammps.script as script
+    monkeypatch.setattr(script, "damping_coefficient", off)
+    rec = pipeline.run(Scene(grains=300, v_impulse=1e-3, dissipation_time=3e-3), tmp_path / "off")
+    assert rec.status == "crosscheck_failed"
+    assert rec.crosscheck["max_rel_velocity_diff"] > 3.5e-5
+
+
+def test_lepton_and_other_exponents_are_refused_for_lammps():
+    from granchain import InputError
+    with pytest.raises(InputError, match="pair granular carries it"):
+        plan(Scene(grains=100, restitution=0.9, pair="lepton"))
+    with pytest.raises(InputError, match="p = 1.5 only"):
+        plan(Scene(grains=100, p=2.0, restitution=0.9))
+    assert plan(Scene(grains=100, p=2.0, restitution=0.9, engine="reference")).damping is not None
