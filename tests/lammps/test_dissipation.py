@@ -4,6 +4,8 @@ the example scene files, the paper's chain with constant restitution, a bead
 bouncing on the floor against the closed forms, and a cross-check that fails
 when the damping is 1 % off."""
 
+import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -27,13 +29,37 @@ def test_the_example_scene_files_run_and_crosscheck(tmp_path, name):
     assert rec.ok, rec.failure
     assert rec.crosscheck["status"] == "passed"
     assert rec.crosscheck["max_rel_velocity_diff"] < rec.crosscheck["tolerance"]
+    # energy.csv: the parts at t = 0, the snapshots and the end; their total stays
+    # the impulse's (the guard's E + W = E(0), measured to ~1e-4) while the
+    # dissipated work grows
+    rows = list(csv.DictReader(open(tmp_path / name / "energy.csv")))
+    total = np.array([float(r["total"]) for r in rows])
+    work = np.array([float(r["dissipated"]) for r in rows])
+    assert len(rows) >= 3 and np.all(np.abs(total / total[0] - 1) < 1e-3)
+    assert work[0] == 0.0 and np.all(np.diff(work) >= 0) and work[-1] > 0.05 * total[0]
+    assert (tmp_path / name / "energy.png").stat().st_size > 10_000
+    doc = json.loads((tmp_path / name / "scene.json").read_text())
+    assert doc["damping"]["lammps_pair"] == "granular"
+    assert len(doc["energy"]["at_snapshots"]) == len(rows)
+
+
+def test_an_elastic_run_writes_no_energy_file(tmp_path):
+    rec = pipeline.run(Scene(grains=100, v_impulse=1e-3), tmp_path / "elastic")
+    assert rec.ok and not (tmp_path / "elastic" / "energy.csv").exists()
+    assert "damping" not in json.loads((tmp_path / "elastic" / "scene.json").read_text())
+
+
+def elastic_step(grains: int) -> float:
+    """The undamped chain's step: the engines agree at any step, and the damped
+    budget's (first order, docs/dissipation.md) would take ten times the steps."""
+    return plan(Scene(grains=grains, v_impulse=1e-3)).dt
 
 
 @pytest.mark.parametrize("damping", [dict(restitution=0.9), dict(dissipation_time=1e-3)])
 def test_the_papers_chain_with_damped_contacts_crosschecks(tmp_path, damping):
     # the compact deck in LAMMPS's granular contact: same geometry as the table deck's,
     # so LAMMPS's rounding is the same (measured 2e-6 at 1000 grains)
-    pl = plan(Scene(grains=600, v_impulse=1e-3, **damping))
+    pl = plan(Scene(grains=600, v_impulse=1e-3, timestep=elastic_step(600), **damping))
     assert pl.pair == "granular"
     rec = pipeline.run(pl, tmp_path / "chain")
     assert rec.ok, rec.failure
@@ -70,7 +96,8 @@ def test_a_damping_one_percent_off_fails_the_crosscheck(tmp_path, monkeypatch):
     monkeypatch.setattr(lammps_damping, "damping_coefficient", off)
     import granchain.engines.lammps.script as script
     monkeypatch.setattr(script, "damping_coefficient", off)
-    rec = pipeline.run(Scene(grains=300, v_impulse=1e-3, dissipation_time=3e-3), tmp_path / "off")
+    rec = pipeline.run(Scene(grains=300, v_impulse=1e-3, dissipation_time=3e-3,
+                             timestep=elastic_step(300)), tmp_path / "off")
     assert rec.status == "crosscheck_failed"
     assert rec.crosscheck["max_rel_velocity_diff"] > 3.5e-5
 

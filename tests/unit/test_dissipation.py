@@ -109,8 +109,9 @@ def test_two_beads_of_different_materials_conserve_momentum():
 @pytest.mark.parametrize("damping", [dict(restitution=0.85), dict(dissipation_time=0.005)])
 @pytest.mark.parametrize("scheme", ["verlet", "yoshida4"])
 def test_compiled_is_the_numpy_code_bit_for_bit(damping, scheme):
-    pl = plan(Scene(grains=30, gravity=1.0, v_impulse=1e-2, engine="reference", **damping))
-    pl = plan(pl.scene.replace(duration=pl.steps * pl.dt / 4))
+    elastic = plan(Scene(grains=30, gravity=1.0, v_impulse=1e-2))
+    pl = plan(Scene(grains=30, gravity=1.0, v_impulse=1e-2, engine="reference", timestep=elastic.dt,
+                    duration=elastic.steps * elastic.dt / 4, **damping))
     a = driver.run(pl, scheme=scheme, kernel="compiled")
     b = driver.run(pl, scheme=scheme, kernel="numpy")
     assert np.array_equal(a.final_psi, b.final_psi) and np.array_equal(a.final_velocity,

@@ -69,6 +69,24 @@ def peaks(pk, fitted: dict, scene, ax=None, units: str = "program units"):
     return ax
 
 
+def energy(rows, scene, ax=None, si: bool = False):
+    """A dissipative run's energy by part against time (``model.energy.split``
+    rows): kinetic, contact, gravitational, dissipated, and their total."""
+    ax = _axes(ax)
+    t = np.array([r["time"] for r in rows])
+    for key, style in (("kinetic", "-"), ("contact", "-"), ("gravitational", "-"),
+                       ("dissipated", "--"), ("total", ":")):
+        ax.plot(t, [r[key] for r in rows], style, marker=".", lw=1.0, label=key)
+    ax.set_xlabel("time (s)" if si else "time (program units)")
+    ax.set_ylabel("energy above the static chain (J)" if si else
+                  "energy above the static chain (program units)")
+    law = (f"restitution e = {scene.restitution:g}" if scene.restitution is not None
+           else "viscoelastic contacts")
+    ax.set_title(f"p = {scene.p:g}, {law}")
+    ax.legend(fontsize="small", frameon=False)
+    return ax
+
+
 def prepare() -> None:
     """Import matplotlib's figure and its Agg canvas now (a run does it before
     its long computations, so that an interrupt never lands in their import)."""

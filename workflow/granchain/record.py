@@ -53,6 +53,7 @@ RUN_FILES = {
     "fit": "fit.json", "crosscheck": "crosscheck.json", "log": _names.LOG,
     "snapshots_png": "snapshots.png", "peaks_png": "peaks.png", "deck": _names.INPUT,
     "record": FILE, "manifest": store.MANIFEST,
+    "energy": "energy.csv", "energy_png": "energy.png",     # a dissipative run's
 }
 MEASURED = ("probes", "snapshots", "peaks", "fit", "crosscheck")
 
@@ -239,6 +240,25 @@ def versions(lammps_version: str | None) -> dict:
 def peak_memory_mb() -> float:
     """Largest resident set of this process so far (LAMMPS runs inside it), in MiB."""
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def damping_record(plan) -> dict:
+    """A dissipative run's law and its parameters (``model.dissipation``), in the
+    run's units, and what LAMMPS was given."""
+    dm = plan.damping
+    out = {"law": dm.law, "force": "max(eta delta^p + c0 delta^q d(delta)/dt, 0)",
+           "q": dm.exponent, "lammps_pair": plan.pair}
+    if dm.law == "viscoelastic":
+        u = plan.statics.units
+        scale = 1.0 if u.system == "program" else u.time      # the output's time unit
+        out["dissipation_time"] = {"min": float(dm.times.min()) * scale,
+                                   "max": float(dm.times.max()) * scale,
+                                   "unit": "s" if u.system == "si" else "program time"}
+    else:
+        from .model.dissipation import lammps_coeff_restitution
+        out.update(restitution=dm.restitution, gamma=dm.gamma,
+                   lammps_coeff_restitution=lammps_coeff_restitution(dm.gamma))
+    return out
 
 
 def units_record(plan) -> dict:

@@ -33,3 +33,4 @@ class EngineRun:
     atom_steps: int
     energy_error: float | None = None   # largest |E - E0| / impulse energy the guard saw
     version: str | None = None
+    energy_rows: list | None = None     # a dissipative run's energies at the snapshots

@@ -31,7 +31,7 @@ from ..engines import guard, registry
 from ..engines.lammps import deck, text as lammps_text
 from ..engines.reference.spec import SCHEMES
 from ..errors import EngineError, InputError, StabilityError
-from ..model import precision, theory
+from ..model import energy, precision, theory
 from ..model.layout import Layout, layout
 from ..model.plan import Plan, plan as make_plan
 from ..model.scene import Scene
@@ -138,6 +138,7 @@ class Measured:
     trajectory: object
     peaks: observables.Peaks
     fitted: dict
+    energies: list | None = None     # a dissipative run's (``energy_rows``)
 
 
 def cross_check(prepared: Prepared, engines: Engines) -> dict:
@@ -178,7 +179,7 @@ def measure(prepared: Prepared, engines: Engines, progress=lambda msg: None) -> 
     progress("fits and plots")
     peaks = observables.with_widths(peaks, *observables.snapshot_widths(
         traj.snapshot_velocity, v0, pl.statics.first_grain))
-    return Measured(check, traj, peaks, fits.fit_peaks(peaks, pl))
+    return Measured(check, traj, peaks, fits.fit_peaks(peaks, pl), energy_rows(pl, engines))
 
 
 def draw(prepared: Prepared, measured: Measured, folder: Path) -> None:
@@ -189,9 +190,25 @@ def draw(prepared: Prepared, measured: Measured, folder: Path) -> None:
                                first_grain=pl.statics.first_grain), folder / FILES["snapshots_png"])
     plots.save(plots.peaks(measured.peaks, measured.fitted, pl.scene, units=label),
                folder / FILES["peaks_png"])
+    if measured.energies is not None:
+        plots.save(plots.energy(measured.energies, pl.scene, si=label == "SI"),
+                   folder / FILES["energy_png"])
 
 
 # -- records --------------------------------------------------------------------------
+
+def energy_rows(pl: Plan, engines: Engines) -> list[dict] | None:
+    """A dissipative run's energies at t = 0 and the snapshots (``energy.split``),
+    in the output's units; None without damping."""
+    rows = engines.reference.energy_rows
+    if rows is None:
+        return None
+    u = pl.statics.units
+    scale = 1.0 if u.system == "program" else u.mass * u.velocity ** 2
+    tscale = 1.0 if u.system == "program" else u.time
+    return [{k: (r[k] * tscale if k == "time" else r[k] * scale) for k in energy.SPLIT_COLUMNS}
+            for r in rows]
+
 
 def _files(target: Path, tmp: Path) -> dict:
     return {k: str(target / v) for k, v in FILES.items() if (tmp / v).exists() or k in WRITTEN_LAST}
@@ -208,6 +225,12 @@ def _extra(pl: Plan, engines: Engines | None) -> dict:
         extra["energy"] = {"threshold": guard.ENERGY_THRESHOLD,
                            "reference_max_rel_error": engines.reference.energy_error,
                            "lammps": engines.energy}
+        rows = energy_rows(pl, engines)
+        if rows is not None:          # E + W = E(0): what the guard checked, and the parts
+            extra["energy"]["balance"] = "kinetic + contact + gravitational + dissipated"
+            extra["energy"]["at_snapshots"] = rows
+    if pl.damping is not None:
+        extra["damping"] = record.damping_record(pl)
     return extra
 
 
@@ -248,6 +271,8 @@ def _write_measured(tmp: Path, pl: Plan, measured: Measured, passed: bool) -> No
         "definitions": observables.__doc__.strip(),
     })
     store.write_json(tmp / FILES["crosscheck"], measured.check)
+    if measured.energies is not None:
+        store.write_csv(tmp / FILES["energy"], measured.energies, energy.SPLIT_COLUMNS)
 
 
 def run(prepared: Prepared | Scene | Plan, out, progress=lambda msg: None,

@@ -8,7 +8,16 @@ every probe, against the converged solution. It is split in three shares:
   crosses (the deepest probe's, with the impulse's dynamic overlap). Measured
   by ``granchain bench`` on p = 1.2, 1.5, 2.0, weak and strong: C = 0.19, 0.13,
   0.07 (times p**2: 0.27, 0.29, 0.28); 0.30 is used. Fewer steps are the only
-  saving that counts, so this share is the largest.
+  saving that counts, so this share is the largest. Damped contacts add a
+  first-order term (both engines evaluate the damping at the half-step
+  velocity): ``C * zeta * omega dt``, with ``zeta = c omega / k`` the damping
+  number (``damping_slope``). Measured on chains whose contacts open
+  (horizontal, p = 3/2, depths to 200): up to 1.4 zeta omega dt for the
+  viscoelastic law (1.5 is used), up to 3.2 for constant restitution, whose
+  weight ``delta**(1/4)`` is stiffest where contacts open (3.5 is used). Where
+  gravity or a precompression keeps every contact closed the term is smaller:
+  up to 0.32 (vertical chains of 400 and 3000 grains, both laws; 0.35 is
+  used). The step meets the share with both terms.
 - ``sampling``: the quartic peak refinement between samples, ``e = C_SAMPLE *
   (16 / S)**4`` at S samples per period of the top contact (measured 3e-4 at
   S = 16 on every benchmark scene). Samples are cheap (probes only).
@@ -36,17 +45,40 @@ SAMPLES_REF = 16.0
 # stability limit the scheme's phase error is no longer a small correction
 MAX_STEP_FRACTION = 0.1
 MIN_SAMPLES = 8.0
+# damped contacts: C zeta omega dt, C by law where contacts open, C_DAMP_CLOSED where none can
+C_DAMP = {"viscoelastic": 1.5, "restitution": 3.5}
+C_DAMP_CLOSED = 0.35
 
 
-def timestep_error(omega: float, dt: float, p: float) -> float:
-    return C_STEP / (p * p) * (omega * dt) ** 2
+def timestep_error(omega: float, dt: float, p: float, slope: float = 0.0) -> float:
+    """The step's predicted error; ``slope``: the damping's first-order term per
+    ``omega dt`` (``damping_slope``)."""
+    error = C_STEP / (p * p) * (omega * dt) ** 2
+    return error if not slope else error + slope * omega * dt
 
 
-def timestep_for(omega: float, p: float, tolerance: float) -> float:
-    """Largest step whose predicted error is the timestep share of ``tolerance``."""
+def timestep_for(omega: float, p: float, tolerance: float, slope: float = 0.0) -> float:
+    """Largest step whose predicted error is the timestep share of ``tolerance``
+    (``slope``: the damping's, 0 for elastic contacts)."""
     if not omega > 0:
         return math.inf
-    return math.sqrt(SHARES["timestep"] * tolerance * p * p / C_STEP) / omega
+    if not slope:
+        return math.sqrt(SHARES["timestep"] * tolerance * p * p / C_STEP) / omega
+    a, share = C_STEP / (p * p), SHARES["timestep"] * tolerance
+    return 2.0 * share / (slope + math.sqrt(slope * slope + 4.0 * a * share)) / omega
+
+
+def damping_slope(damping, omega: float, p: float, closed: bool = False) -> float:
+    """``C zeta`` of the damped contacts (``model.dissipation``), zeta = c omega / k:
+    the viscoelastic law's largest A times omega, the restitution law's gamma /
+    sqrt(p); ``closed``: no contact can open; 0 without damping."""
+    if damping is None:
+        return 0.0
+    if damping.law == "viscoelastic":
+        zeta = float(max(damping.times)) * omega
+    else:
+        zeta = damping.gamma / math.sqrt(p)
+    return (C_DAMP_CLOSED if closed else C_DAMP[damping.law]) * zeta
 
 
 def sampling_error(samples_per_period: float) -> float:

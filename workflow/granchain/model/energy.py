@@ -78,6 +78,26 @@ def energy_parts(plan, psi, v, contacts: int | None = None) -> np.ndarray:
     return out + 0.5 * mass * v[:k] ** 2
 
 
+SPLIT_COLUMNS = ("time", "kinetic", "contact", "gravitational", "dissipated", "total")
+
+
+def split(plan, psi, v, time: float, dissipated: float) -> dict:
+    """The chain's energy above the static chain at ``time``, by part: kinetic,
+    contact (``V(delta) - V(delta0)``), gravitational (the weights' and the
+    precompression's, ``- sum F(delta0) d``: with the contact part it is the sum
+    of the Bregman terms) and ``dissipated`` (the damping's work so far);
+    ``total`` is their sum, the impulse's energy for the exact dynamics."""
+    st = plan.statics
+    psi, v = np.asarray(psi, float), np.asarray(v, float)
+    d = overlap_changes(psi)
+    bregman = float(contact_excess_energy(st.overlaps, d, st.eta, plan.scene.p).sum())
+    linear = float(np.sum(np.asarray(st.eta) * np.maximum(st.overlaps, 0.0) ** plan.scene.p * d))
+    kinetic = float(0.5 * np.sum(np.asarray(st.mass) * v ** 2))
+    return {"time": float(time), "kinetic": kinetic, "contact": bregman + linear,
+            "gravitational": -linear, "dissipated": float(dissipated),
+            "total": kinetic + bregman + float(dissipated)}
+
+
 def impulse_energy(plan) -> float:
     """The energy the impulse (or the striker) puts in above the static chain, the
     scale of every energy error (``plan.bounds.impulse_energy``)."""

@@ -105,8 +105,9 @@ def plan(scene: Scene) -> Plan:
         raise InputError("depth", scene.depth, f"expected at most grains = {grains}")
     with refusing_extremes(scene):
         st = _statics(scene, int(grains))
-        pl = _plan(scene, st)
-    return pl if not scene.dissipative else dataclasses.replace(pl, damping=_damping(scene, st))
+        damping = _damping(scene, st) if scene.dissipative else None
+        pl = _plan(scene, st, damping)
+    return pl if damping is None else dataclasses.replace(pl, damping=damping)
 
 
 def _damping(s: Scene, st: Statics) -> Damping:
@@ -219,7 +220,7 @@ def _auto_depth(travel: Travel, grains: int) -> int:
     return hi if clear(hi) else lo
 
 
-def _plan(s: Scene, st: Statics) -> Plan:
+def _plan(s: Scene, st: Statics, damping: Damping | None = None) -> Plan:
     grains, overlaps, p, u = st.grains, st.overlaps, s.p, st.units
     top, floor = float(overlaps[0]), float(np.max(overlaps))
     to_time = 1.0 if u is PROGRAM else 1.0 / u.time      # a given step or duration, in run units
@@ -255,7 +256,8 @@ def _plan(s: Scene, st: Statics) -> Plan:
                     strongly_nonlinear=dynamic > floor)
 
     # -- the checks that need the bounds
-    auto_timestep = min(budget.timestep_for(signal_omega, p, s.tolerance),
+    slope = budget.damping_slope(damping, signal_omega, p, bounds.contacts_stay_closed)
+    auto_timestep = min(budget.timestep_for(signal_omega, p, s.tolerance, slope),
                         budget.MAX_STEP_FRACTION * stability_limit)
     if s.timestep is not None and s.timestep * to_time >= STEP_LIMIT * stability_limit:
         raise InputError("timestep", s.timestep,
@@ -301,7 +303,7 @@ def _plan(s: Scene, st: Statics) -> Plan:
     check = (s.crosscheck_tolerance if s.crosscheck_tolerance is not None
              else budget.engine_allowance(s.tolerance))
     samples = top_period / (sample_every * dt)   # as rounded to whole steps
-    e_step = budget.timestep_error(signal_omega, dt, s.p)
+    e_step = budget.timestep_error(signal_omega, dt, s.p, slope)
     e_sample = budget.sampling_error(samples)
     plan_budget = Budget(
         tolerance=s.tolerance, timestep=dt, chosen=s.timestep is None, auto_timestep=auto_timestep,

@@ -18,7 +18,7 @@ from .spec import (SCHEMES, W0, W1, Gear3, acceleration_function, contact_excess
                    initial_state, step_verlet, step_yoshida4)
 from ..guard import EVERY as GUARD_EVERY, Guard
 from ..trajectory import Trajectory, contact_forces
-from ...model import window as windows
+from ...model import energy, window as windows
 from ...model.layout import layout, sensor_atoms
 from ...model.plan import Plan
 
@@ -33,6 +33,7 @@ class ReferenceResult:
     final_velocity: np.ndarray
     atom_steps: int = 0        # grains integrated, summed over steps
     energy_error: float | None = None   # largest |E - E0| / (m v_i**2 / 2) the guard saw
+    energy_rows: list | None = None     # with damping: ``energy.split`` at t = 0 and the snapshots
 
 
 KERNELS = ("compiled", "numpy")   # who steps: the numba kernels, or the NumPy specification
@@ -196,8 +197,12 @@ class _Recorder:
         self.vel[0], self.disp[0] = v0[self.probes], 0.0
         self.k, self.s = 1, 0
         self.final = None
+        self.energies = ([energy.split(plan, psi0, v0, 0.0, 0.0)]
+                         if plan.damping is not None else None)
 
-    def take(self, step: int, psi, v):
+    def take(self, step: int, psi, v, work=None):
+        if work is not None and (step in self.snap_steps or step == self.steps):
+            self.energies.append(energy.split(self.plan, psi, v, step * self.plan.dt, work))
         if step % self.every == 0:
             self.vel[self.k] = v[self.probes]
             self.disp[self.k] = psi[self.probes] - self.psi0
@@ -252,7 +257,7 @@ def run_batch(plans, steps=None, scheme: str = "verlet", window: bool | list = F
         n = None if ends is None else window[int(np.searchsorted(ends, step))][1]
         for j, rec in enumerate(recorders):
             if step <= rec.steps:
-                rec.take(step, psi[j], v[j])
+                rec.take(step, psi[j], v[j], None if state.work is None else float(state.work[j]))
                 if guards and (step % GUARD_EVERY == 0 or step == rec.steps):
                     work = 0.0 if state.work is None else float(state.work[j])
                     guards[j].enforce(step, psi[j], v[j], n, work)   # grains from n on never moved
@@ -262,5 +267,5 @@ def run_batch(plans, steps=None, scheme: str = "verlet", window: bool | list = F
     evaluations = SCHEMES[scheme]
     return [ReferenceResult(rec.trajectory(), rec.steps, evaluations * rec.steps + 1, wall,
                             *(rec.final or (psi[j].copy(), v[j].copy())), atom_steps,
-                            guards[j].worst if guards else None)
+                            guards[j].worst if guards else None, rec.energies)
             for j, rec in enumerate(recorders)]

@@ -30,7 +30,8 @@ class Reference:
         if window is None:
             window = windows.engine_blocks(plan) or False
         res = driver.run(plan, scheme=self.scheme, window=window, guard=guarded, kernel=kernel)
-        return EngineRun(self.name, res.trajectory, res.wall_s, res.atom_steps, res.energy_error)
+        return EngineRun(self.name, res.trajectory, res.wall_s, res.atom_steps, res.energy_error,
+                         energy_rows=res.energy_rows)
 
     def run_batch(self, plans, window=False, guarded: bool = True) -> list[EngineRun]:
         """Scenes of one chain and step as rows of one array (``driver.run_batch``)."""
