@@ -81,11 +81,13 @@ def test_a_bead_bounces_off_the_floor_with_the_laws_restitution(tmp_path):
     # reference's is 1.1e-4 at the plan's step)
     got = [lammps_bounce(tmp_path, v, restitution=0.8) for v in (1e-3, 1e-1, 10.0)]
     assert np.allclose(got, 0.8, atol=1e-3), got
-    # viscoelastic: LAMMPS's eta_n0 mapping against the clipped collision (b = 0.19)
-    a, v = 0.01, 1e-2
-    _, b = dissipation.ramirez(a, ETA, 1.0, v)
-    assert lammps_bounce(tmp_path, v, dissipation_time=a) == pytest.approx(
-        dissipation.collision(float(b), 0.5, 1.5), abs=3e-4)
+    # viscoelastic over a factor 1e4 in speed (b = 0.075 to 0.48): LAMMPS's eta_n0
+    # mapping against the clipped collision
+    a = 0.01
+    for v in (1e-4, 1e-2, 1.0):
+        _, b = dissipation.ramirez(a, ETA, 1.0, v)
+        assert lammps_bounce(tmp_path, v, dissipation_time=a) == pytest.approx(
+            dissipation.collision(float(b), 0.5, 1.5), abs=3e-4), v
 
 
 def test_a_damping_one_percent_off_fails_the_crosscheck(tmp_path, monkeypatch):
@@ -109,3 +111,26 @@ def test_lepton_and_other_exponents_are_refused_for_lammps():
     with pytest.raises(InputError, match="p = 1.5 only"):
         plan(Scene(grains=100, p=2.0, restitution=0.9))
     assert plan(Scene(grains=100, p=2.0, restitution=0.9, engine="reference")).damping is not None
+
+
+def test_lammps_still_catches_a_blow_up_of_a_dissipative_chain(tmp_path):
+    # far too long a step for so strong a damping (A = 1 at dt = 3e-3; the budget
+    # would take 1e-7): LAMMPS's grains reach 7e4 times the impulse's velocity. Its
+    # granular model tallies no energy, so its check becomes one-sided: no state of
+    # a chain that only loses energy holds more kinetic energy than the impulse gave
+    from granchain import StabilityError
+    from granchain.engines.lammps import deck
+    pl = plan(Scene(grains=50, v_impulse=1e-3, dissipation_time=1.0, timestep=3e-3))
+    deck.write(pl, tmp_path)
+    with registry.get("lammps").start(pl, tmp_path) as running:
+        running.wait()
+        with pytest.raises(StabilityError, match="kinetic energy reached"):
+            running.energy()
+    # and a run at the budget's step passes the same check
+    ok = plan(Scene(grains=50, v_impulse=1e-3, dissipation_time=1e-3))
+    (tmp_path / "ok").mkdir()
+    deck.write(ok, tmp_path / "ok")
+    with registry.get("lammps").start(ok, tmp_path / "ok") as running:
+        running.wait()
+        record = running.energy()
+    assert record["status"] == "passed" and record["max_kinetic_over_impulse"] <= 1.0 + 1e-9

@@ -74,6 +74,54 @@ def read_log(path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             np.array(sizes, dtype=float))
 
 
+def read_kinetic(path) -> tuple[np.ndarray, np.ndarray]:
+    """Steps and kinetic energies (``c_ke``, the first column after ``Step``) of
+    every thermo row of a granchain deck's log."""
+    steps, ke = [], []
+    reading = False
+    with open(path, errors="replace") as fh:
+        for line in fh:
+            words = line.split()
+            if len(words) >= 2 and words[0] == "Step" and words[1] == "c_ke":
+                reading = True
+                continue
+            if reading:
+                try:
+                    step, value = int(float(words[0])), float(words[1])
+                except (ValueError, IndexError):
+                    reading = False
+                    continue
+                steps.append(step)
+                ke.append(value)
+    return np.array(steps, dtype=np.int64), np.array(ke, dtype=float)
+
+
+def check_kinetic(plan, steps, kinetic, si: bool) -> dict:
+    """A dissipative run's LAMMPS record judged: LAMMPS tallies no dissipated
+    work, so its total energy is no test; but no state of a chain that only
+    loses energy has more kinetic energy than the impulse gave it (the excess
+    energy is kinetic plus the contacts' Bregman terms, both >= 0, and never
+    grows). Past ``1 + ENERGY_THRESHOLD`` times that the run blew up
+    (StabilityError)."""
+    scale = energy.impulse_energy(plan)
+    if si:
+        u = plan.statics.units
+        scale *= u.mass * u.velocity ** 2
+    record = {"threshold": ENERGY_THRESHOLD, "checks": int(len(kinetic)),
+              "check": "kinetic energy <= (1 + threshold) x the impulse's energy "
+                       "(LAMMPS tallies no dissipated work)"}
+    if len(kinetic) == 0 or not scale > 0:
+        return {**record, "status": "not recorded", "max_kinetic_over_impulse": None}
+    ratio = kinetic / scale
+    worst = int(np.argmax(np.where(np.isfinite(ratio), ratio, np.inf)))
+    if not np.isfinite(ratio[worst]) or ratio[worst] > 1.0 + ENERGY_THRESHOLD:
+        cause = (energy_cause(math.nan) if not np.isfinite(ratio[worst]) else
+                 f"the kinetic energy reached {ratio[worst]:.3g} times the impulse's energy, "
+                 f"which a dissipative chain cannot (threshold 1 + {ENERGY_THRESHOLD:g})")
+        raise StabilityError("LAMMPS", cause, int(steps[worst]), suggested_timestep(plan, plan.dt))
+    return {**record, "status": "passed", "max_kinetic_over_impulse": float(ratio[worst])}
+
+
 def blowup(exc: EngineError) -> bool:
     """Whether a LAMMPS error means the dynamics blew up (rather than a bad deck)."""
     return any(words in str(exc) for words in LAMMPS_BLOWUPS)
