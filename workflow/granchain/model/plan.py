@@ -87,8 +87,10 @@ def plan(scene: Scene) -> Plan:
                                                "velocities, which lepton's expression cannot see: "
                                                "pair granular carries it (pair table becomes it)")
         if scene.p != HERTZ_P:
-            raise InputError("engine", "lammps", "LAMMPS carries dissipative contacts in its "
-                                                 "granular Hertz model, p = 1.5 only: for another p "
+            raise InputError("engine", "lammps", "LAMMPS carries a dissipative contact only in its "
+                                                 "granular Hertz model, p = 1.5 (a table's force "
+                                                 "depends on the distance alone, and dpd/ext/tstat's "
+                                                 "damping beside it is never clipped): for another p "
                                                  "use engine=reference")
     if scene.pair == "granular" and chain is None and not scene.dissipative:
         raise InputError("pair", "granular", "LAMMPS's granular Hertz contact needs beads of a "
