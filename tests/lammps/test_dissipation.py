@@ -108,7 +108,7 @@ def test_lepton_and_other_exponents_are_refused_for_lammps():
     from granchain import InputError
     with pytest.raises(InputError, match="pair granular carries it"):
         plan(Scene(grains=100, restitution=0.9, pair="lepton"))
-    with pytest.raises(InputError, match="p = 1.5 only"):
+    with pytest.raises(InputError, match=r"p = 1.5 \("):
         plan(Scene(grains=100, p=2.0, restitution=0.9))
     assert plan(Scene(grains=100, p=2.0, restitution=0.9, engine="reference")).damping is not None
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from granchain import Scene, plan
+from granchain import Scene, plan, record
 from granchain.engines import registry
 from granchain.engines.lammps import deck, dumps, names, session, style
 from granchain.errors import EngineError
@@ -28,8 +28,8 @@ def test_weak_scene_matches_reference_and_files_are_complete(tmp_path):
     out = tmp_path / "weak"
     assert res.status == "ok", res.message
     assert res.summary()["crosscheck"]["max_rel_velocity_diff"] <= 1e-5
-    for name in pipeline.FILES.values():
-        assert (out / name).exists(), name
+    for key, name in pipeline.FILES.items():
+        assert (out / name).exists() != (key in record.DISSIPATIVE_FILES), name
     npz = np.load(out / "probes.npz")
     assert set(npz.files) == {"time", "grain", "velocity", "displacement", "force"}
     assert npz["velocity"].shape == npz["force"].shape == (len(npz["time"]), len(npz["grain"]))

@@ -76,6 +76,13 @@ INTERRUPTED = textwrap.dedent("""
 """)
 
 
+def _as_from_a_terminal():
+    """In the child: SIGINT delivered and handled as a terminal's Ctrl-C would be,
+    whatever the test runner's process blocks or ignores (both are inherited)."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_ctrl_c_stops_lammps_and_leaves_no_staging_folder(tmp_path):
     """SIGINT in the middle of a LAMMPS run: KeyboardInterrupt reaches the
     caller only once LAMMPS has stopped (no LAMMPS thread is left), the staging
@@ -83,7 +90,7 @@ def test_ctrl_c_stops_lammps_and_leaves_no_staging_folder(tmp_path):
     out = tmp_path / "runs" / "run"
     out.parent.mkdir()
     res = subprocess.run([sys.executable, "-c", INTERRUPTED, str(out)], capture_output=True,
-                         text=True, timeout=DEADLINE_S * 3)
+                         text=True, timeout=DEADLINE_S * 3, preexec_fn=_as_from_a_terminal)
     assert res.returncode == 0, res.stderr
     lines = res.stdout.splitlines()
     assert lines[0] == "interrupted [] []", res.stdout
@@ -96,7 +103,7 @@ def test_ctrl_c_on_the_command_line_exits_130_and_leaves_nothing(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, "-m", "granchain", "run", "--grains", "2000",
                              "--quiet", "--out", str(out)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_as_from_a_terminal)
     deadline = time.time() + DEADLINE_S
     while not list(tmp_path.glob(".run.partial-*/" + names.PROBE_DUMP.format(k=0))):
         assert proc.poll() is None and time.time() < deadline, "LAMMPS never started"

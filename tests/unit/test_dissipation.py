@@ -131,7 +131,7 @@ def test_undamped_scenes_have_no_damping_and_keep_their_record():
 def test_lammps_takes_a_dissipative_chain_in_its_granular_contact():
     assert plan(Scene(grains=100, restitution=0.9)).pair == "granular"
     assert plan(Scene(grains=100)).pair == "table"
-    with pytest.raises(InputError, match="p = 1.5 only") as err:
+    with pytest.raises(InputError, match=r"p = 1.5 \(") as err:
         plan(Scene(grains=100, p=1.2, dissipation_time=0.01))
     assert err.value.option == "engine"
 

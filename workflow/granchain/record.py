@@ -56,6 +56,7 @@ RUN_FILES = {
     "energy": "energy.csv", "energy_png": "energy.png",     # a dissipative run's
 }
 MEASURED = ("probes", "snapshots", "peaks", "fit", "crosscheck")
+DISSIPATIVE_FILES = ("energy", "energy_png")     # written by a dissipative run only
 
 
 @dataclasses.dataclass(frozen=True)
