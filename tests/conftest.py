@@ -5,7 +5,9 @@ marker of its name (pyproject.toml) and no other: ``tests/unit`` needs no
 LAMMPS (``pytest -m unit`` is a loop of seconds), ``tests/lammps`` runs the
 real engine on small chains and whole commands in real processes,
 ``tests/slow`` holds the full-size validations and whole-job smoke runs.
-``pytest -m "not slow"`` is the quick loop; plain ``pytest`` runs everything,
+``tests/support`` holds what tests of several tiers share (generated scenes,
+closed forms, a run that keeps what the cross-check compared), imported by
+module name (``pythonpath`` in pyproject.toml). ``pytest -m "not slow"`` is the quick loop; plain ``pytest`` runs everything,
 on every core (pytest-xdist; ``-n 0`` runs in this process).
 """
 

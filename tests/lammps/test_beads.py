@@ -12,7 +12,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.special import gamma
 
 from granchain import Scene, inputs, plan
 from granchain.engines.lammps import granular
@@ -21,22 +20,12 @@ from granchain.model.chain import Chain, Segment, hertz_eta, sphere_mass
 from granchain.model.materials import BUILT_IN
 from granchain.model.units import PROGRAM
 
+from closed_forms import hertz
+
 SCENES = __import__("pathlib").Path(__file__).resolve().parents[2] / "docs" / "scenes"
 
 
-I_HERTZ = gamma(1.4) * gamma(0.5) / gamma(0.9)
-
-
 STEEL, BRASS, WC = BUILT_IN["steel"], BUILT_IN["brass"], BUILT_IN["tungsten carbide"]
-
-
-def hertz(m1, r1, mat1, m2, r2, mat2, v):
-    """delta_max and contact time of a head-on collision (r2, m2 None: a flat, infinitely heavy)."""
-    m_red = m1 if m2 is None else m1 * m2 / (m1 + m2)
-    r_red = r1 if r2 is None else r1 * r2 / (r1 + r2)
-    e_star = 1.0 / (mat1.compliance + (0.0 if mat2 is None else mat2.compliance))
-    delta = (15.0 * m_red * v * v / (16.0 * e_star * math.sqrt(r_red))) ** 0.4
-    return delta, 2.0 * delta / v * I_HERTZ
 
 
 @pytest.mark.parametrize("pair", ["table", "granular"])

@@ -2,12 +2,11 @@
 script is printed by ``--dry-run``, and a cluster without dask-jobqueue says
 how to install it."""
 
-import json
 import subprocess
 import sys
-from pathlib import Path
 
-from granchain.jobs import sweep
+from sweep_folders import check_complete, index
+
 
 GRID = ["--grains", "300", "--v-impulse", "1e-3,3e-3,1e-2,3e-2"]
 
@@ -15,19 +14,6 @@ GRID = ["--grains", "300", "--v-impulse", "1e-3,3e-3,1e-2,3e-2"]
 def granchain(*args, **kwargs):
     return subprocess.run([sys.executable, "-m", "granchain", *args], capture_output=True,
                           text=True, timeout=600, **kwargs)
-
-
-def index(out: Path) -> list[dict]:
-    return json.loads((out / sweep.INDEX_JSON).read_text())["scenes"]
-
-
-def check_complete(out: Path, entries):
-    """Every entry ok, its folder a complete run whose record says ok."""
-    for e in entries:
-        assert e["status"] == "ok", e
-        assert sweep.finished(out / "scenes" / e["key"]) is not None, e["key"]
-    stored = {p.name for p in (out / "scenes").iterdir() if not p.name.startswith(".")}
-    assert stored == {e["key"] for e in entries}
 
 
 def test_the_default_local_cluster_runs_a_sweep(tmp_path):

@@ -3,25 +3,13 @@ budget's choice meets the tolerance, and the step's error is second order."""
 
 import math
 
-import numpy as np
 import pytest
 
-from granchain.analysis import observables
-from granchain.engines import reference
 from granchain.model import budget
 from granchain.model.plan import plan
 from granchain.model.scene import Scene
 
-
-def _peaks(scene, scheme="verlet"):
-    tr = reference.run(plan(scene), scheme=scheme).trajectory
-    return observables.measure_probes(tr.time, tr.grain, tr.velocity, tr.displacement,
-                                      scene.v_impulse)
-
-
-def _peak_error(pk, ref):
-    ok = np.isfinite(ref.v_peak) & (ref.grain > 1)
-    return float(np.max(np.abs(pk.v_peak[ok] / ref.v_peak[ok] - 1.0)))
+from budget_peaks import peak_error, reference_peaks
 
 
 @pytest.mark.parametrize("kw", [dict(p=1.5), dict(p=1.2), dict(p=2.0), dict(v_impulse=1e3)])
@@ -34,8 +22,8 @@ def test_reference_at_the_budgets_choice_meets_the_tolerance(kw):
     scene = Scene(grains=300, **kw)
     dt = plan(scene).dt
     fine = scene.replace(timestep=dt / 8, samples_per_period=256)
-    ref = _peaks(fine, "yoshida4")
-    err = _peak_error(_peaks(scene), ref)
+    ref = reference_peaks(fine, "yoshida4")
+    err = peak_error(reference_peaks(scene), ref)
     assert err <= 0.9 * scene.tolerance, err
 
 
@@ -43,9 +31,9 @@ def test_timestep_error_is_second_order_as_modelled():
     scene = Scene(grains=300)
     pl = plan(scene)
     fine = scene.replace(timestep=pl.dt / 8, samples_per_period=256)
-    ref = _peaks(fine, "yoshida4")
-    e1 = _peak_error(_peaks(scene.replace(samples_per_period=256)), ref)
-    e2 = _peak_error(_peaks(scene.replace(timestep=pl.dt / 2, samples_per_period=256)), ref)
+    ref = reference_peaks(fine, "yoshida4")
+    e1 = peak_error(reference_peaks(scene.replace(samples_per_period=256)), ref)
+    e2 = peak_error(reference_peaks(scene.replace(timestep=pl.dt / 2, samples_per_period=256)), ref)
     assert math.log2(e1 / e2) == pytest.approx(2.0, abs=0.3)
     predicted = budget.timestep_error(pl.bounds.signal_omega, pl.dt, scene.p)
     # C is fitted on 1000- and 3000-grain chains; a 300-grain chain sits 1.4x above it

@@ -16,23 +16,12 @@ import pytest
 
 from granchain.jobs import sweep
 
+from sweep_folders import check_complete, index
+
 DASK = str(Path(sys.executable).parent / "dask")
 
 
 GRID = ["--grains", "300", "--v-impulse", "1e-3,3e-3,1e-2,3e-2"]
-
-
-def index(out: Path) -> list[dict]:
-    return json.loads((out / sweep.INDEX_JSON).read_text())["scenes"]
-
-
-def check_complete(out: Path, entries):
-    """Every entry ok, its folder a complete run whose record says ok."""
-    for e in entries:
-        assert e["status"] == "ok", e
-        assert sweep.finished(out / "scenes" / e["key"]) is not None, e["key"]
-    stored = {p.name for p in (out / "scenes").iterdir() if not p.name.startswith(".")}
-    assert stored == {e["key"] for e in entries}
 
 
 @pytest.fixture

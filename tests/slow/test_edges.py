@@ -6,30 +6,14 @@ import json
 import numpy as np
 import pytest
 
-from granchain.analysis import crosscheck, fits, observables
+from granchain.analysis import fits, observables
 from granchain.errors import InputError
-from granchain.jobs import run as job
 from granchain.model import layout as layouts
 from granchain.model import precision
-from granchain.model.plan import Plan, plan
+from granchain.model.plan import plan
 from granchain.model.scene import Scene
 
-
-def run(scene: Scene | Plan, out, accept_precision=None):
-    """``jobs.run.run``; returns (record, LAMMPS trajectory, reference
-    trajectory), the two as the cross-check compared them (at the plan's
-    rounding floor, ``precision.rounding_floor``, which the run passes)."""
-    seen = {}
-    original = crosscheck.compare
-
-    def compare(lammps, ref, *args, **kwargs):
-        seen["lammps"], seen["ref"] = lammps, ref
-        return original(lammps, ref, *args, **kwargs)
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(crosscheck, "compare", compare)
-        rec = job.run(job.prepare(scene, accept_precision), out)
-    return rec, seen["lammps"], seen["ref"]
+from spied_run import run
 
 
 @pytest.fixture(scope="module")

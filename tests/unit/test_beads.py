@@ -5,7 +5,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.special import gamma
 
 import granchain
 from granchain.engines import reference
@@ -14,19 +13,10 @@ from granchain.model.chain import hertz_eta, sphere_mass
 from granchain.model.materials import BUILT_IN
 from granchain.model.units import PROGRAM
 
-I_HERTZ = gamma(1.4) * gamma(0.5) / gamma(0.9)
+from closed_forms import hertz
 
 
 STEEL, BRASS, WC = BUILT_IN["steel"], BUILT_IN["brass"], BUILT_IN["tungsten carbide"]
-
-
-def hertz(m1, r1, mat1, m2, r2, mat2, v):
-    """delta_max and contact time of a head-on collision (r2, m2 None: a flat, infinitely heavy)."""
-    m_red = m1 if m2 is None else m1 * m2 / (m1 + m2)
-    r_red = r1 if r2 is None else r1 * r2 / (r1 + r2)
-    e_star = 1.0 / (mat1.compliance + (0.0 if mat2 is None else mat2.compliance))
-    delta = (15.0 * m_red * v * v / (16.0 * e_star * math.sqrt(r_red))) ** 0.4
-    return delta, 2.0 * delta / v * I_HERTZ
 
 
 def test_the_contact_constant_is_hertz_for_identical_and_mixed_spheres():

@@ -4,26 +4,14 @@ The model's claims are checked against a converged solution (the fourth-order
 scheme at an eighth of the step, sampled finely) on small chains, where the
 reference integrator alone takes a second."""
 
-import numpy as np
 import pytest
 
-from granchain.analysis import observables
-from granchain.engines import reference
 from granchain.model import budget
 from granchain.model import layout as layouts
 from granchain.model.plan import plan
 from granchain.model.scene import Scene
 
-
-def _peaks(scene, scheme="verlet"):
-    tr = reference.run(plan(scene), scheme=scheme).trajectory
-    return observables.measure_probes(tr.time, tr.grain, tr.velocity, tr.displacement,
-                                      scene.v_impulse)
-
-
-def _peak_error(pk, ref):
-    ok = np.isfinite(ref.v_peak) & (ref.grain > 1)
-    return float(np.max(np.abs(pk.v_peak[ok] / ref.v_peak[ok] - 1.0)))
+from budget_peaks import peak_error, reference_peaks
 
 
 def _table_length(scene):
@@ -53,9 +41,9 @@ def test_tighter_budget_costs_more_in_every_knob():
 def test_sampling_error_model_bounds_the_quartic_refinement():
     scene = Scene(grains=300)
     fine = scene.replace(samples_per_period=256)
-    ref = _peaks(fine)
+    ref = reference_peaks(fine)
     for s in (16, 32):
-        err = _peak_error(_peaks(scene.replace(samples_per_period=s)), ref)
+        err = peak_error(reference_peaks(scene.replace(samples_per_period=s)), ref)
         assert err <= budget.sampling_error(s), (s, err)
 
 

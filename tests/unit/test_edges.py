@@ -2,75 +2,18 @@
 the linear chain's closed form holds for the reference, and impulses beyond
 the model's validity are refused."""
 
-import math
-
 import numpy as np
 import pytest
-from scipy.special import jv
 
-from granchain.analysis import crosscheck
 from granchain.engines import reference
 from granchain.engines.lammps import names, script, table, text
 from granchain.errors import InputError
-from granchain.jobs import run as job
 from granchain.model import contact
 from granchain.model import layout as layouts
-from granchain.model.plan import MAX_OVERLAP_FRACTION, Plan, plan
+from granchain.model.plan import MAX_OVERLAP_FRACTION, plan
 from granchain.model.scene import Scene
 
-
-def run(scene: Scene | Plan, out, accept_precision=None):
-    """``jobs.run.run``; returns (record, LAMMPS trajectory, reference
-    trajectory), the two as the cross-check compared them (at the plan's
-    rounding floor, ``precision.rounding_floor``, which the run passes)."""
-    seen = {}
-    original = crosscheck.compare
-
-    def compare(lammps, ref, *args, **kwargs):
-        seen["lammps"], seen["ref"] = lammps, ref
-        return original(lammps, ref, *args, **kwargs)
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(crosscheck, "compare", compare)
-        rec = job.run(job.prepare(scene, accept_precision), out)
-    return rec, seen["lammps"], seen["ref"]
-
-
-def rel_diff(v, target):
-    """Per probe: max_t |v - target| / max_t |target|."""
-    return np.abs(v - target).max(axis=0) / np.abs(target).max(axis=0)
-
-
-def linear_closed_form(scene: Scene, time, grains):
-    """Velocity of grain n of the semi-infinite linear chain with a free top:
-    v_n(t) = v_i [J_{2(n-1)}(2 w t) + J_{2n}(2 w t)], w = sqrt(k/m), k = eta.
-
-    The infinite chain's response to a velocity impulse at site 0 is
-    v_j = v_i J_{2j}(2 w t); a free end between grains 0 and 1 is the mirror
-    image of the impulse at grain 1 placed at grain 0 (contact 0 never
-    stretches). With p = 1 the displacement dynamics is exactly linear and
-    does not depend on g (static forces balance gravity) while no contact
-    opens (the dynamic overlap stays below the top's static one, m g / eta).
-    """
-    w = math.sqrt(scene.eta / scene.mass)
-    n = np.asarray(grains, float)[None, :]
-    x = 2.0 * w * np.asarray(time, float)[:, None]
-    return scene.v_impulse * (jv(2.0 * (n - 1.0), x) + jv(2.0 * n, x))
-
-
-def verlet_phase_bound(pl: Plan) -> float:
-    """Relative velocity error of Verlet on the linear chain by the run's end T.
-
-    Each mode's frequency is off by omega (omega dt)**2 / 24; the error grows
-    linearly in time. Measured max_t |v - closed form| / max |closed form| over
-    the probes of the 200-grain chain: (w dt)**2 w T / 23.2 at dt, dt/2 and dt/4
-    (pure dt**2: ratios 4.006 and 3.994). Allowed: twice that, /12.
-    """
-    w = math.sqrt(pl.scene.eta / pl.scene.mass)
-    return (w * pl.dt) ** 2 * w * pl.schedule.run_time / 12.0
-
-
-LINEAR = dict(p=1.0, grains=200, v_impulse=1e-3)
+from closed_forms import LINEAR, linear_closed_form, rel_diff, verlet_phase_bound
 
 
 def test_open_contact_carries_no_force():

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from . import store
+from .model.dissipation import lammps_coeff_restitution
 from .engines.lammps import names as _names
 from .model import layout as _layout
 from .version import __version__
@@ -256,7 +257,6 @@ def damping_record(plan) -> dict:
                                    "max": float(dm.times.max()) * scale,
                                    "unit": "s" if u.system == "si" else "program time"}
     else:
-        from .model.dissipation import lammps_coeff_restitution
         out.update(restitution=dm.restitution, gamma=dm.gamma,
                    lammps_coeff_restitution=lammps_coeff_restitution(dm.gamma))
     return out

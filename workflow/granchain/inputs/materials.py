@@ -10,6 +10,7 @@ materials (``model.materials``), each value parsed with its unit::
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from . import documents, quantities
@@ -46,7 +47,6 @@ def with_dissipation(material: Material, spec: dict, where: str) -> Material:
     or the floor), where it gives one."""
     if "dissipation_time" not in spec:
         return material
-    import dataclasses
     return dataclasses.replace(material, dissipation_time=dissipation_time(
         f"{where}.dissipation_time", spec["dissipation_time"]))
 

@@ -214,8 +214,9 @@ def _files(target: Path, tmp: Path) -> dict:
     return {k: str(target / v) for k, v in FILES.items() if (tmp / v).exists() or k in WRITTEN_LAST}
 
 
-def _extra(pl: Plan, engines: Engines | None) -> dict:
-    """What only scene.json holds (``RunRecord.extra``)."""
+def _extra(pl: Plan, engines: Engines | None, energies: list | None = None) -> dict:
+    """What only scene.json holds (``RunRecord.extra``); ``energies``: a dissipative
+    run's (``energy_rows``)."""
     extra = {"units": record.units_record(pl),
              "versions": record.versions(None if engines is None else engines.version),
              "git_commit": record.git_commit()}
@@ -225,10 +226,9 @@ def _extra(pl: Plan, engines: Engines | None) -> dict:
         extra["energy"] = {"threshold": guard.ENERGY_THRESHOLD,
                            "reference_max_rel_error": engines.reference.energy_error,
                            "lammps": engines.energy}
-        rows = energy_rows(pl, engines)
-        if rows is not None:          # E + W = E(0): what the guard checked, and the parts
+        if energies is not None:      # E + W = E(0): what the guard checked, and the parts
             extra["energy"]["balance"] = "kinetic + contact + gravitational + dissipated"
-            extra["energy"]["at_snapshots"] = rows
+            extra["energy"]["at_snapshots"] = energies
     if pl.damping is not None:
         extra["damping"] = record.damping_record(pl)
     return extra
@@ -331,7 +331,7 @@ def run(prepared: Prepared | Scene | Plan, out, progress=lambda msg: None,
             crosscheck={k: check.get(k) for k in ("status", "max_rel_velocity_diff", "tolerance",
                                                   "resolution", *(prepared.accepted or {}))},
             timings=timings, failure=failure, probes=measured.trajectory.probes_npz(),
-            extra=_extra(pl, engines))
+            extra=_extra(pl, engines, measured.energies))
         rec.write_scene(tmp)
         rec = dataclasses.replace(rec, files=_files(target, tmp))
         rec.write(tmp)

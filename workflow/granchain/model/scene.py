@@ -223,9 +223,6 @@ class Scene:
             value = getattr(self, f.name)
             if f.name in OPTIONAL_FIELDS and value is None:
                 continue          # absent where not given: the records of earlier runs hold
-            if f.name == "dissipation_time" or f.name == "restitution":
-                out[f.name] = float(value)
-                continue
             if f.name == "chain":
                 value = None if value is None else value.record()
             elif value is not None and not isinstance(value, (bool, str)):

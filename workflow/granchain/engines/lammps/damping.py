@@ -17,6 +17,7 @@ from __future__ import annotations
 from ...model.dissipation import lammps_coeff_restitution
 
 DAMPING_MODEL = {"viscoelastic": "viscoelastic", "restitution": "coeff_restitution"}
+FLOOR_MASS_FACTOR = 1e20   # the compact deck's floor atom: m_eff of its contact is the grain's, exactly
 
 
 def damping_coefficient(plan, kn: float, m_eff: float, a: float) -> float:

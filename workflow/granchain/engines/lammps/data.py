@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from .damping import FLOOR_MASS_FACTOR
 from .text import fmt
 from ...model.layout import Layout
 from ...model.plan import Plan
@@ -41,7 +42,6 @@ def sphere_data_text(plan: Plan, lay: Layout, head: list[str]) -> str:
     """The damped deck's atoms (``atom_style sphere``): diameter the layout's
     contact distance, density its type's mass over that sphere (the floor's a
     ``FLOOR_MASS_FACTOR`` heavier: a contact with it has the grain's mass as m_eff)."""
-    from .script import FLOOR_MASS_FACTOR
     d0 = lay.diameter
     volume = math.pi * d0 ** 3 / 6.0
     masses = list(lay.type_masses[:-1]) + [FLOOR_MASS_FACTOR * max(lay.type_masses[:-1])]

@@ -7,13 +7,17 @@ beads' real radii, Young's moduli and Poisson ratios,
 
     F = (4/3) E_eff sqrt(R_eff delta) delta,   1/E_eff = (1 - nu_i**2)/E_i + (1 - nu_j**2)/E_j,
 
-which is eta delta**(3/2) with eta = sqrt(R_eff) / D of Eq. 3. No damping, no
-tangential force. The chain sits in its real geometry (SI coordinates), the
+which is eta delta**(3/2) with eta = sqrt(R_eff) / D of Eq. 3. No tangential
+force, and no damping unless the chain is dissipative. The chain sits in its real geometry (SI coordinates), the
 floor is a ``fix wall/gran`` plane. That wall takes the contact of a bead
 with a flat of its own parameters on both sides (1/E_eff = 2 (1 - nu_w**2)/E_w,
 measured), so the deck gives it nu_w = 0 and E_w = 2 / (c_N + c_floor), which
 is the sphere-on-flat contact of Eq. 3 (c the materials' (1 - nu**2)/E, 0 for
 a rigid floor).
+
+A dissipative chain (``model.dissipation``) sets every pair of species and the
+wall on its own in LAMMPS's ``hertz`` model, k_n = eta / sqrt(R_eff), with the
+damping that ``damping`` maps and ``limit_damping``.
 
 The run's dumps are in SI; ``dumps`` reads them back in the run's units.
 ``build_files`` returns the deck's text by file name, as ``deck.build`` does;
@@ -29,7 +33,7 @@ from pathlib import Path
 from .names import DATA, INPUT
 from .script import runs, schedule_files, segment_lines, window_setup
 from .text import filename, fmt
-from ...model.chain import hertz_eta
+from ...model.chain import hertz_eta, sphere_mass
 from .damping import DAMPING_MODEL, damping_coefficient
 from ...model.dissipation import mixed_time
 from ...model.layout import sensor_atoms
@@ -39,15 +43,8 @@ SKIN = 0.1            # neighbour skin: this fraction of the smallest diameter
 
 
 def _beads(plan):
-    """Diameters (m), materials, and species index of every integrated grain; equal
-    grains without a material (a dissipative chain of the paper's kind) are one
-    species of material None."""
+    """Diameters (m), materials, and species index of every integrated grain."""
     chain = plan.scene.chain
-    if chain is None:
-        st = plan.statics
-        d = np.asarray(st.diameters, float) * st.units.length
-        kinds = [(float(d[0]), None)]
-        return d, [None] * len(d), [1] * len(d), kinds
     d, mats = chain.beads()
     d, mats = list(d), list(mats)
     if chain.striker is not None:
@@ -71,19 +68,6 @@ def positions(plan, lay) -> tuple[np.ndarray, float]:
     return z - shift, wall - shift
 
 
-def _density(plan, d: float, material) -> float:
-    """kg/m**3 of a grain of diameter ``d`` (m): its material's, or the scene's mass
-    over the sphere's volume."""
-    if material is not None:
-        return material.density
-    st = plan.statics
-    return float(st.masses[-1]) * st.units.mass / (np.pi * d ** 3 / 6.0)
-
-
-def _mass(plan, d: float, material) -> float:
-    return _density(plan, d, material) * np.pi * d ** 3 / 6.0
-
-
 def data_text(plan, lay) -> str:
     """The beads' data file: SI diameters, densities and centres, a striker first if any."""
     d, mats, types, kinds = _beads(plan)
@@ -93,30 +77,25 @@ def data_text(plan, lay) -> str:
              "the floor is a wall", "", f"{len(z)} atoms", f"{len(kinds)} atom types", "",
              f"{fmt(-half)} {fmt(half)} xlo xhi", f"{fmt(-half)} {fmt(half)} ylo yhi",
              f"{fmt(z[0] - half)} {fmt(wall + half)} zlo zhi", "", "Atoms # sphere", ""]
-    lines += [f"{i + 1} {t} {fmt(di)} {fmt(_density(plan, di, m))} 0 0 {fmt(zi)}"
+    lines += [f"{i + 1} {t} {fmt(di)} {fmt(m.density)} 0 0 {fmt(zi)}"
               for i, (t, di, m, zi) in enumerate(zip(types, d, mats, z))]
     return "\n".join(lines) + "\n"
 
 
 def _time(plan, a, b) -> float:
-    """The viscoelastic A (s) of a contact of materials ``a`` and ``b`` (None: the
-    scene's own time, or a rigid floor)."""
-    s, u = plan.scene, plan.statics.units
+    """The viscoelastic A (s) of a contact of materials ``a`` and ``b`` (None: a
+    rigid floor), or the scene's own time for every contact."""
+    s = plan.scene
     if s.dissipation_time is not None:
-        return s.dissipation_time * (1.0 if s.units == "si" else u.time)
+        return s.dissipation_time              # a chain of beads is in SI
     return mixed_time(a.dissipation_time, a.compliance,
                       0.0 if b is None else b.dissipation_time, 0.0 if b is None else b.compliance)
 
 
-def _stiffness(plan, r1: float, m1, r2: float | None, m2) -> float:
+def _stiffness(r1: float, m1, r2: float | None, m2) -> float:
     """LAMMPS's ``hertz`` k_n of a contact (F = k_n sqrt(R_eff) delta**(3/2), SI)."""
     r_eff = r1 if r2 is None else r1 * r2 / (r1 + r2)
-    if m1 is None:                                     # the scene's own eta
-        st = plan.statics
-        eta = float(st.etas[-1 if r2 is None else 0]) * st.units.scale_p(plan.scene.p)
-    else:
-        eta = hertz_eta(r1, m1, r2, m2)
-    return eta / np.sqrt(r_eff)
+    return hertz_eta(r1, m1, r2, m2) / np.sqrt(r_eff)
 
 
 def damped_contacts(plan, kinds, last, floor_eta_material) -> tuple[list[str], str]:
@@ -130,15 +109,15 @@ def damped_contacts(plan, kinds, last, floor_eta_material) -> tuple[list[str], s
         for j, (dj, mj) in enumerate(kinds, start=1):
             if j < i:
                 continue
-            kn = _stiffness(plan, 0.5 * di, mi, 0.5 * dj, mj)
-            m1, m2 = _mass(plan, di, mi), _mass(plan, dj, mj)
+            kn = _stiffness(0.5 * di, mi, 0.5 * dj, mj)
+            m1, m2 = sphere_mass(di, mi), sphere_mass(dj, mj)
             a = _time(plan, mi, mj) if plan.damping.law == "viscoelastic" else 0.0
             damp = damping_coefficient(plan, kn, m1 * m2 / (m1 + m2), a)
             lines.append(f"pair_coeff      {i} {j} hertz {fmt(kn)} {fmt(damp)} {tail}")
     d_last, m_last = last
-    kn = _stiffness(plan, 0.5 * d_last, m_last, None, floor_eta_material)
+    kn = _stiffness(0.5 * d_last, m_last, None, floor_eta_material)
     a = _time(plan, m_last, floor_eta_material) if plan.damping.law == "viscoelastic" else 0.0
-    damp = damping_coefficient(plan, kn, _mass(plan, d_last, m_last), a)
+    damp = damping_coefficient(plan, kn, sphere_mass(d_last, m_last), a)
     return lines, f"hertz {fmt(kn)} {fmt(damp)} {tail}"
 
 
@@ -149,7 +128,7 @@ def input_text(plan, lay, folder: Path | None = None) -> str:
     d, mats, types, kinds = _beads(plan)
     _, wall = positions(plan, lay)
     last = mats[-1]
-    floor = None if chain is None else chain.floor
+    floor = chain.floor
     if plan.damping is not None:
         pairs, wall_model = damped_contacts(plan, kinds, (float(d[-1]), last), floor)
         header = ("# N = {n}, SI units; every contact damped ({law}, limit_damping: never "

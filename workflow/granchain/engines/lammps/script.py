@@ -181,9 +181,6 @@ def _pair_lines(plan: Plan, lay: Layout, style: Style, folder: Path | None) -> l
             *[f"pair_coeff      {a} {b} {table} {table_keyword(c)} {cut}" for a, b, c in others]]
 
 
-FLOOR_MASS_FACTOR = 1e20   # the damped deck's floor atom: m_eff of its contact is the grain's, exactly
-
-
 def _granular_lines(plan: Plan, lay: Layout) -> list[str]:
     """The contact of a dissipative chain of equal grains on the compact deck:
     LAMMPS's ``hertz`` with each class's k_n for the layout's contact distance,

@@ -103,6 +103,18 @@ def _power_law(psi, e, delta0, eta, f0, inv_d0, p, inner):
 
 
 @_jit
+def _forces_to_accelerations(a, e, inv_m, n, full, inner, floor):
+    """Each grain's acceleration from the contact forces above and below it
+    (``spec.chain_acceleration``'s last lines)."""
+    a[0] = -e[0] * inv_m[0] if (inner > 0 or floor) else 0.0
+    last = n if (n < full or floor) else full - 1
+    for i in range(1, last):
+        a[i] = (e[i - 1] - e[i]) * inv_m[i]
+    if n == full and not floor and full > 1:
+        a[full - 1] = e[full - 2] * inv_m[full - 1]
+
+
+@_jit
 def _accelerate(psi, a, e, delta0, eta, f0, inv_d0, inv_m, p, law, n, floor):
     """``chain_acceleration`` on one chain (1-D rows): grains ``:n`` computed,
     grain n + 1 held; ``e`` is scratch for the contact forces. Each law has
@@ -126,12 +138,7 @@ def _accelerate(psi, a, e, delta0, eta, f0, inv_d0, inv_m, p, law, n, floor):
         _power_law(psi, e, delta0, eta, f0, inv_d0, p, inner)
     if n >= full and floor:          # the last grain on the floor
         e[full - 1] = _excess(delta0, eta, f0, psi, 0.0, full - 1, p, law)
-    a[0] = -e[0] * inv_m[0] if (inner > 0 or floor) else 0.0
-    last = n if (n < full or floor) else full - 1
-    for i in range(1, last):
-        a[i] = (e[i - 1] - e[i]) * inv_m[i]
-    if n == full and not floor and full > 1:
-        a[full - 1] = e[full - 2] * inv_m[full - 1]
+    _forces_to_accelerations(a, e, inv_m, n, full, inner, floor)
 
 
 @_jit
@@ -224,12 +231,7 @@ def _accelerate_damped(psi, v, a, e, prev, both, delta0, eta, f0, inv_m, p, law,
         e[j], damp = _damped_contact(d, v[j], eta[j], c0[j], f0[j], p, law, q, code)
         both[j] = prev[j] + damp
         prev[j] = damp
-    a[0] = -e[0] * inv_m[0] if (inner > 0 or floor) else 0.0
-    last = n if (n < full or floor) else full - 1
-    for i in range(1, last):
-        a[i] = (e[i - 1] - e[i]) * inv_m[i]
-    if n == full and not floor and full > 1:
-        a[full - 1] = e[full - 2] * inv_m[full - 1]
+    _forces_to_accelerations(a, e, inv_m, n, full, inner, floor)
 
 
 @_jit
@@ -307,9 +309,8 @@ def warm_up(scheme: str | None = None, damped: bool = False) -> float:
         if "gear3" in todo:
             gear3(*rows, np.ones(4), one, one, one, one, one, p, law, 1e-3, 1, 2, True)
         if "verlet_damped" in todo:
-            for q, code in ((0.5, WEIGHT_HALF), (0.3, WEIGHT_POWER)):
-                verlet_damped(*rows[:7], np.zeros(1), one, one, one, one, one, p, law, one, q,
-                              code, np.array([1e-3]), 1, 2, True)
+            verlet_damped(*rows[:7], np.zeros(1), one, one, one, one, one, p, law, one, 0.5,
+                          WEIGHT_HALF, np.array([1e-3]), 1, 2, True)
     _warm.update(todo)
     took = time.perf_counter() - t0
     first_call_s = took + (first_call_s or 0.0)
