@@ -116,3 +116,40 @@ def test_ctrl_c_on_the_command_line_exits_130_and_leaves_nothing(tmp_path):
     assert list(tmp_path.iterdir()) == []
     time.sleep(0.5)                                    # nothing left running writes there
     assert list(tmp_path.iterdir()) == []
+
+
+INTERRUPTED_WAIT = textwrap.dedent("""
+    import os, signal, threading, time
+    from granchain.engines.lammps.session import Session
+
+    def interrupt():            # Ctrl-C while the caller waits on the worker
+        time.sleep(0.5)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    with Session() as session:
+        for line in ("units lj", "atom_style atomic", "region box block 0 10 0 10 0 10",
+                     "create_box 1 box", "create_atoms 1 single 5 5 5", "mass 1 1.0",
+                     "fix move all nve"):
+            session.command(line)
+        session.start(["run 1000000000"])
+        threading.Thread(target=interrupt, daemon=True).start()
+        try:
+            while not session.join(0.05):
+                pass
+            print("finished")
+        except KeyboardInterrupt:
+            print("interrupted", "running" if session.running else "stopped")
+    print("closed", session.running)
+""")
+
+
+def test_an_interrupted_wait_still_sees_lammps_running(tmp_path):
+    """KeyboardInterrupt while the caller waits on the worker (``join``): the
+    worker is still seen running (Python 3.11's ``Thread.join`` takes a live
+    thread for stopped when interrupted), so closing the session stops the run
+    first, and the process exits cleanly rather than freeing LAMMPS under its
+    run."""
+    res = subprocess.run([sys.executable, "-c", INTERRUPTED_WAIT], capture_output=True,
+                         text=True, timeout=DEADLINE_S, preexec_fn=_as_from_a_terminal)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.splitlines() == ["interrupted running", "closed False"], res.stdout

@@ -70,6 +70,7 @@ class Session:
             _one_at_a_time.release()
             raise EngineError(f"LAMMPS: {_message(exc)}") from exc
         self._stop = threading.Event()
+        self._done = threading.Event()              # set by the worker as it ends
         self._thread: threading.Thread | None = None
         self.error: BaseException | None = None     # what stopped the worker's commands
 
@@ -118,6 +119,11 @@ class Session:
         return float(k) + float(u) + g
 
     # -- the worker -------------------------------------------------------------
+    # Whether the worker runs is the event it sets as it ends, not
+    # ``Thread.is_alive``: Python 3.11's ``Thread.join(timeout)`` interrupted by
+    # KeyboardInterrupt can take the live thread for stopped (its bpo-45274
+    # handler releases the running thread's lock), and LAMMPS would then be
+    # closed under its run.
 
     def start(self, lines) -> None:
         """Run ``lines`` in the worker thread; ``error`` then holds what stopped
@@ -129,33 +135,37 @@ class Session:
                 self.commands(lines)
             except BaseException as exc:    # judged by the caller, in its own thread
                 self.error = exc
+            finally:
+                self._done.set()
 
+        self._done.clear()
         self._thread = threading.Thread(target=work, name="lammps", daemon=True)
         self._thread.start()
 
     @property
     def running(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
+        return self._thread is not None and not self._done.is_set()
 
     def join(self, timeout: float | None = None) -> bool:
         """Wait for the worker (at most ``timeout``); whether it has finished."""
         if self._thread is not None:
-            self._thread.join(timeout)
+            self._done.wait(timeout)
         return not self.running
 
     def stop(self) -> None:
         """End the worker's run at its next step and issue no further command,
         then wait for it; an interrupt while waiting is raised once it has ended."""
-        if not self.running:
-            return
-        self._stop.set()
-        self.lmp.force_timeout()
         interrupted = None
+        if self.running:
+            self._stop.set()
+            self.lmp.force_timeout()
         while self.running:
             try:
-                self._thread.join(JOIN_S)
+                self._done.wait(JOIN_S)
             except KeyboardInterrupt as exc:      # the run ends within a step: wait for it
                 interrupted = exc
+        if self._thread is not None:
+            self._thread.join()                   # LAMMPS is done: only its return is left
         if interrupted is not None:
             raise interrupted
 
