@@ -16,6 +16,9 @@ from granchain.engines import registry
 from granchain.engines.lammps import damping as lammps_damping
 from granchain.jobs import run as pipeline
 from granchain.model import dissipation
+from granchain.model.layout import layout
+
+import spied_run
 
 SCENES = Path(__file__).resolve().parents[2] / "docs" / "scenes"
 ETA = 5657.0
@@ -57,13 +60,33 @@ def elastic_step(grains: int) -> float:
 
 @pytest.mark.parametrize("damping", [dict(restitution=0.9), dict(dissipation_time=1e-3)])
 def test_the_papers_chain_with_damped_contacts_crosschecks(tmp_path, damping):
-    # the compact deck in LAMMPS's granular contact: same geometry as the table deck's,
-    # so LAMMPS's rounding is the same (measured 2e-6 at 1000 grains)
+    # the compact deck in LAMMPS's granular contact, wound into lanes (model.layout)
     pl = plan(Scene(grains=600, v_impulse=1e-3, timestep=elastic_step(600), **damping))
     assert pl.pair == "granular"
     rec = pipeline.run(pl, tmp_path / "chain")
     assert rec.ok, rec.failure
     assert rec.crosscheck["max_rel_velocity_diff"] < 3.5e-5
+
+
+def test_the_wound_deck_runs_the_straight_chain_closer_to_the_reference(tmp_path):
+    """The same damped chain on the wound deck and on the straight one: LAMMPS
+    moves the grains alike (to the straight deck's rounding), and the wound
+    deck's coordinates, a lane long rather than half the chain, leave LAMMPS
+    closer to the reference (measured on this chain: 3.4e-8 of the peak,
+    against 6.7e-7 straight)."""
+    pl = plan(Scene(grains=600, v_impulse=1e-3, restitution=0.9))      # the budget's step
+    runs = {wind: spied_run.run(pipeline.Prepared(pl, layout(pl, wind=wind)), tmp_path / str(wind))
+            for wind in (True, False)}
+    (wound, lam_w, ref), (straight, lam_s, ref_s) = runs[True], runs[False]
+    assert layout(pl).wound and wound.ok and straight.ok
+    assert np.array_equal(ref.velocity, ref_s.velocity)        # one start, one reference
+    peak = np.abs(ref.velocity).max(axis=0)
+    off_wound = (np.abs(lam_w.velocity - ref.velocity).max(axis=0) / peak).max()
+    off_straight = (np.abs(lam_s.velocity - ref.velocity).max(axis=0) / peak).max()
+    apart = (np.abs(lam_w.velocity - lam_s.velocity).max(axis=0) / peak).max()
+    assert apart < 1.5 * off_straight
+    assert off_wound < off_straight / 4, (off_wound, off_straight)
+    assert wound.crosscheck["max_rel_velocity_diff"] == pytest.approx(off_wound)
 
 
 def lammps_bounce(tmp_path, v, **damping) -> float:

@@ -8,10 +8,11 @@ from granchain.model.plan import Plan
 from granchain.model.scene import Scene
 
 
-def run(scene: Scene | Plan, out, accept_precision=None):
+def run(scene: Scene | Plan | job.Prepared, out, accept_precision=None):
     """``jobs.run.run``; returns (record, LAMMPS trajectory, reference
     trajectory), the two as the cross-check compared them (at the plan's
     rounding floor, ``precision.rounding_floor``, which the run passes)."""
+    prepared = scene if isinstance(scene, job.Prepared) else job.prepare(scene, accept_precision)
     seen = {}
     original = crosscheck.compare
 
@@ -21,5 +22,5 @@ def run(scene: Scene | Plan, out, accept_precision=None):
 
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(crosscheck, "compare", compare)
-        rec = job.run(job.prepare(scene, accept_precision), out)
+        rec = job.run(prepared, out)
     return rec, seen["lammps"], seen["ref"]

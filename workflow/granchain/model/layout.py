@@ -35,6 +35,10 @@ COMPACT_TYPES = math.floor((COMPACT_DIAMETER + COMPACT_SKIN) / (COMPACT_DIAMETER
 # table's margin).
 RSQ_RELATIVE_SPACING = 1.0 / 400.0
 MAX_TABLE_POINTS = 2_000_000
+# the wound deck (Layout's lanes): a lane at least this many times the contact
+# distance plus skin long (its ghosts then come from one image of the box),
+# lanes a power of two apart and more than that distance
+LANE_LENGTH = 8.0
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -62,6 +66,9 @@ class Layout:
     halves the largest one; on the default scene an origin at the top doubled
     LAMMPS's largest difference from the reference, one at three quarters of
     the chain raised it by half). table_length: knots of the contact table.
+    lanes, period, lane_width: a wound deck's (``_wind``): positions are then
+    each atom's z in its lane, and a contact between lanes is taken across
+    the box's period.
     """
 
     diameter: float
@@ -73,6 +80,13 @@ class Layout:
     type_masses: tuple = ()        # mass of types 1..T+1 (the floor's last)
     classes: tuple = ()            # eta of each contact table (one table for equal grains)
     pair_classes: tuple = ()       # ((type a, type b, class), ...) for every pair that touches
+    lanes: np.ndarray | None = None  # the wound deck: each atom's lane (None: one straight line)
+    period: float = 0.0            # the wound deck: a lane's length, the box's z period
+    lane_width: float = 0.0        # the wound deck: x between lanes, the box's xz tilt (negated)
+
+    @property
+    def wound(self) -> bool:
+        return self.lanes is not None
 
     @property
     def grain_types(self) -> int:
@@ -81,16 +95,24 @@ class Layout:
 
     @property
     def start_overlaps(self) -> np.ndarray:
-        """The overlaps at t = 0 as LAMMPS computes them from the data file."""
-        return self.diameter - np.diff(self.positions)
+        """The overlaps at t = 0 as LAMMPS computes them from the data file (on
+        a wound deck, a contact between lanes from the lower atom's image one
+        period on: the same to an ulp of the period, however LAMMPS images it)."""
+        z = self.positions
+        gaps = np.diff(z)
+        if self.wound:
+            gaps = np.where(np.diff(self.lanes) != 0, (z[1:] + self.period) - z[:-1], gaps)
+        return self.diameter - gaps
 
     @property
     def largest_coordinate(self) -> float:
         return float(np.max(np.abs(self.positions)))
 
 
-def layout(plan: Plan) -> Layout:
-    """The deck's geometry and table for ``plan`` (see Layout)."""
+def layout(plan: Plan, wind: bool = True) -> Layout:
+    """The deck's geometry and table for ``plan`` (see Layout). ``wind``: a
+    dissipative chain of equal grains on the compact deck whose contacts stay
+    closed is wound into lanes (``_wind``); False keeps it one straight line."""
     s, bounds, st = plan.scene, plan.bounds, plan.statics
     with refusing_extremes(s):
         diameter = float(np.min(st.diameters))
@@ -100,6 +122,10 @@ def layout(plan: Plan) -> Layout:
         gaps = d0 - st.start
         z = np.concatenate([[0.0], np.cumsum(gaps)])
         z = z - np.round(0.5 * z[-1])
+        wound = _wind(gaps, d0 + skin) if (wind and cycle > 1 and plan.damping is not None
+                                           and plan.bounds.contacts_stay_closed) else None
+        if wound is not None:
+            z = wound[0]
         z.flags.writeable = False
         if s.chain is None:
             # equal grains: types cycle 1..K down the chain, K + 1 is the floor; one table
@@ -123,7 +149,42 @@ def layout(plan: Plan) -> Layout:
                       positions=z, table_length=_table_length(plan, d0),
                       atom_types=tuple(atoms), type_masses=tuple(float(m) for m in masses),
                       classes=tuple(classes),
-                      pair_classes=pairs)
+                      pair_classes=pairs,
+                      **({} if wound is None else
+                         {"lanes": wound[1], "period": wound[2], "lane_width": wound[3]}))
+
+
+def _wind(gaps: np.ndarray, reach: float):
+    """The chain of ``gaps`` between its atoms' centres wound into lanes of a
+    periodic box, or None where one lane would hold it all: (z in its lane,
+    each atom's lane, the lane's length, the width between lanes). Each z is
+    the double nearest its exact value (summed in extended precision), so an
+    overlap at t = 0 is the statics' to an ulp of the lane's length.
+
+    LAMMPS rounds every position update to an ulp of the coordinate, and on a
+    straight chain the coordinates reach half its extent. Wound, the chain runs
+    down lane k (x = k w) from z = -L/2 to L/2 and on through the box's period
+    into lane k + 1: the box is triclinic, its third edge (-w, 0, L), so the
+    image of lane k + 1's top sits at lane k's bottom and the contact across
+    is the chain's own. Coordinates stay within L/2 of zero, and every
+    overlap, force and motion are those of the straight chain (the grains move
+    along z only: the deck holds x and y). ``reach``: the contact distance plus
+    the neighbour skin; lanes are longer than ``LANE_LENGTH`` times it, more
+    than it apart, and the top grain sits that far below the box's top (it
+    never leaves lane 0: only a chain whose contacts stay closed is wound).
+    """
+    from_top = np.concatenate([[0.0], np.cumsum(gaps.astype(np.longdouble))]) + reach
+    extent = float(from_top[-1])                 # the top grain ``reach`` below the box's top
+    lanes = int(extent // (LANE_LENGTH * reach))
+    if lanes < 2:
+        return None
+    unit = 2.0 ** math.floor(math.log2(reach / 64.0))       # L a few bits long
+    period = math.ceil(extent * (1.0 + 1e-9) / lanes / unit) * unit
+    width = 2.0 ** math.ceil(math.log2(2.0 * reach))
+    lane = np.minimum((from_top // period).astype(int), lanes - 1)
+    wound = (from_top - lane * np.longdouble(period) - np.longdouble(0.5 * period)).astype(float)
+    lane.flags.writeable = False
+    return wound, lane, period, width
 
 
 def _pair_classes(atoms: list[int], etas: np.ndarray, classes: list[float]) -> tuple:
@@ -167,7 +228,8 @@ def record(plan: Plan, lay: Layout) -> dict:
     return {"table_length": lay.table_length,
             "table_spacing_rsq": (d0 ** 2 - (d0 - plan.bounds.max_overlap) ** 2)
                                  / (lay.table_length - 1),
-            "deck_diameter": d0, "deck_types": lay.types, "deck_skin": lay.skin}
+            "deck_diameter": d0, "deck_types": lay.types, "deck_skin": lay.skin,
+            **({"deck_lanes": int(lay.lanes[-1]) + 1, "deck_period": lay.period} if lay.wound else {})}
 
 
 def sensor_atoms(plan: Plan) -> np.ndarray:

@@ -134,7 +134,11 @@ def smallest_peak(pl) -> float | None:
     (``travel.peak_time``, a slow bound), depth counted from the first grain
     that moves. A probe the front reaches before the run ends but its peak
     does not records less than its peak; the cross-check's own verdict, from
-    what the probes did record, covers those. None without an impulse."""
+    what the probes did record, covers those. A dissipative chain's peaks
+    decay faster than the elastic law's (on the paper's 3000-grain chain with
+    restitution 0.9 the deepest probe's is half this estimate), so there the
+    prediction errs low, and the verdict is again what counts. None without
+    an impulse."""
     v = pl.statics.velocity
     if not v > 0.0:
         return None

@@ -45,7 +45,23 @@ def sphere_data_text(plan: Plan, lay: Layout, head: list[str]) -> str:
     d0 = lay.diameter
     volume = math.pi * d0 ** 3 / 6.0
     masses = list(lay.type_masses[:-1]) + [FLOOR_MASS_FACTOR * max(lay.type_masses[:-1])]
+    xs = [0.0] * len(lay.positions)
+    if lay.wound:
+        head = _wound_box(lay, head)
+        xs = [float(k) * lay.lane_width for k in lay.lanes]
     lines = head + ["Atoms # sphere", ""]
-    lines += [f"{i + 1} {t} {fmt(d0)} {fmt(masses[t - 1] / volume)} 0 0 {fmt(zi)}"
-              for i, (t, zi) in enumerate(zip(lay.atom_types, lay.positions))]
+    lines += [f"{i + 1} {t} {fmt(d0)} {fmt(masses[t - 1] / volume)} {fmt(x)} 0 {fmt(zi)}"
+              for i, (t, x, zi) in enumerate(zip(lay.atom_types, xs, lay.positions))]
     return "\n".join(lines) + "\n"
+
+
+def _wound_box(lay: Layout, head: list[str]) -> list[str]:
+    """The header's box for a wound deck (``model.layout``): lanes x = 0, w,
+    ..., (M - 1) w, z periodic over a lane's length L, the third edge (-w, 0,
+    L); x spans one lane more than the lanes, so that a lane's last grains
+    (sheared by -w over L) are still inside."""
+    w, period, lanes = lay.lane_width, lay.period, int(lay.lanes[-1]) + 1
+    box = {"xlo xhi": f"{fmt(-0.5 * w)} {fmt((lanes + 0.5) * w)} xlo xhi",
+           "zlo zhi": f"{fmt(-0.5 * period)} {fmt(0.5 * period)} zlo zhi\n"
+                      f"0.0 {fmt(-w)} 0.0 xy xz yz"}
+    return [next((box[k] for k in box if line.endswith(k)), line) for line in head]

@@ -265,7 +265,9 @@ def setup_text(plan: Plan, lay: Layout, style: Style = TAILORED, windowed: bool 
         "units           lj",
         f"atom_style      {'sphere' if damped else 'atomic'}",
         "atom_modify     map array",
-        "boundary        f f m",   # z shrink-wraps: a grain thrown upward is never lost
+        # z shrink-wraps: a grain thrown upward is never lost; a wound deck's
+        # z is periodic, its lanes joined through the box's tilted third edge
+        "boundary        f f p" if lay.wound else "boundary        f f m",
         *(["comm_modify     vel yes"] if damped else []),
         "processors      1 1 *",
         f"read_data       {filename(DATA, folder)}",
@@ -288,6 +290,8 @@ def setup_text(plan: Plan, lay: Layout, style: Style = TAILORED, windowed: bool 
         f"group           probes id {probes}",
         f"group           sensors id {sensors}",
         *window_setup(blocks),
+        *(["fix             axial all setforce 0.0 0.0 NULL   # the wound chain moves along z only"]
+          if lay.wound else []),
         gravity,
         *pressed,
         "compute         disp sensors displace/atom",

@@ -26,10 +26,12 @@ def initial_displacement(plan: Plan, lay: Layout | None = None) -> np.ndarray:
 
     The data file's coordinates are doubles; the overlap LAMMPS sees,
     ``D0 - (z_{n+1} - z_n)``, is exact in floating point (Sterbenz), so its
-    difference from the exact ``delta0`` is the deck's rounding, replayed here.
+    difference from the exact ``delta0`` is the deck's rounding, replayed here
+    (on a wound deck a contact between lanes is taken across the box's period,
+    to an ulp of the period: ``Layout.start_overlaps``).
     """
     lay = layout(plan) if lay is None else lay
-    delta_deck = lay.diameter - np.diff(lay.positions)
+    delta_deck = lay.start_overlaps
     ddelta = delta_deck - plan.statics.overlaps          # = psi_n - psi_{n+1}
     return np.cumsum(ddelta[::-1])[::-1]
 
