@@ -1,8 +1,12 @@
-"""A sweep whose scene fails: the failure is reported, and the others finish."""
+"""A sweep whose scene fails: the failure is reported, and the others finish; a
+sweep of real beads indexes its axes in SI."""
 
+import csv
 import json
 import subprocess
 import sys
+
+import pytest
 
 from granchain.jobs import sweep
 
@@ -21,3 +25,20 @@ def test_failed_scene_is_reported_and_others_finish(tmp_path):
     index = json.loads((tmp_path / "s" / sweep.INDEX_JSON).read_text())
     # an index entry's status is its run record's status
     assert sorted(e["status"] for e in index["scenes"]) == ["crosscheck_failed", "ok"]
+
+
+def test_a_sweep_of_real_beads_indexes_its_axes_in_si_and_verifies(tmp_path):
+    out = tmp_path / "beads"
+    res = subprocess.run(granchain("sweep", "--material", "steel", "--diameter", "8 mm",
+                                   "--gravity", "0", "--grains", "30",
+                                   "--v-impulse", "0.1 m/s:1 m/s:3", "--engine", "reference",
+                                   "--out", str(out), "--quiet"),
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    index = json.loads((out / sweep.INDEX_JSON).read_text())
+    assert index["units"] == {"v_impulse_m_s": "m/s"}
+    rows = list(csv.DictReader(open(out / sweep.INDEX_CSV)))
+    speeds = sorted(float(r["v_impulse_m_s"]) for r in rows)
+    assert speeds == pytest.approx([0.1, 0.1 * 10 ** 0.5, 1.0]) and {r["status"] for r in rows} == {"ok"}
+    check = subprocess.run(granchain("verify", str(out)), capture_output=True, text=True, timeout=120)
+    assert check.returncode == 0 and "intact" in check.stderr, check.stdout + check.stderr

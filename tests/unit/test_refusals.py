@@ -160,7 +160,7 @@ CASES = [
     pytest.param(["sweep", "--p", "0:2:3"], "--p", "'0:2:3'", "lo > 0 and hi > 0", _fresh,
                  id="sweep-range-through-zero"),
     pytest.param(["sweep", "--v-impulse", "1e-3,abc"], "--v-impulse", "'1e-3,abc'",
-                 "expected numbers: a,b,c or lo:hi:n", _fresh, id="sweep-list-with-word"),
+                 "expected numbers or quantities with a unit: a,b,c or lo:hi:n", _fresh, id="sweep-list-with-word"),
     pytest.param(["sweep", "--v-impulse", "1e-3,nan"], "--v-impulse", "'1e-3,nan'",
                  "expected finite numbers", _fresh, id="sweep-list-with-nan"),
     pytest.param(["sweep", "--grains", "100,2.5"], "--grains", "'100,2.5'", "expected whole numbers",

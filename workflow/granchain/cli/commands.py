@@ -91,6 +91,10 @@ def _deck(args, context) -> int:
 
 def _sweep_options(p):
     p.add_argument("--out", required=True, help="sweep folder")
+    p.add_argument("--set", action="append", metavar="PATH=VALUES",
+                   help="an axis over a field of the --scene file: grains[2].diameter=4 mm:8 mm:9, "
+                        "striker.velocity=..., floor.material=brass,steel (segments counted from "
+                        "1); repeat for more axes")
 
 
 def _sweep_prepare(args):

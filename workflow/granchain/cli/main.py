@@ -33,11 +33,11 @@ def main(argv=None) -> int:
         return 2
     cmd = COMMANDS[args.command]
     try:
-        context = cmd.prepare(args)
-    except InputError as exc:
-        print(refusal(exc), file=sys.stderr)
-        return 2
-    try:
+        try:
+            context = cmd.prepare(args)
+        except InputError as exc:
+            print(refusal(exc), file=sys.stderr)
+            return 2
         return cmd.run(args, context)
     except KeyboardInterrupt:
         print("granchain: interrupted; earlier results are untouched", file=sys.stderr)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import re
 import sys
 
@@ -116,19 +117,19 @@ def scene_parent(axes: bool) -> argparse.ArgumentParser:
         else:
             kind = grains_option if field == "grains" else (str if field in DIMENSIONAL else number_option)
         parent.add_argument(flag(field), dest=field, type=kind, default=None,
-                            help=text + (" ; a,b,c or lo:hi:n" if axes else ""))
-    if not axes:
-        parent.add_argument("--material", default=None,
-                            help="beads of this material (steel, stainless steel, brass, aluminium, "
-                                 "tungsten carbide, soda-lime glass, ptfe, nylon, or one of "
-                                 "--materials); with --diameter and --grains, in SI")
-        parent.add_argument("--floor", default=None,
-                            help="the floor under the last bead: a material, or rigid (default)")
-        parent.add_argument("--materials", default=None,
-                            help="a materials.toml that adds or overrides materials")
-        parent.add_argument("--scene", default=None,
-                            help="a scene file (TOML): the chain from the top, segment by segment "
-                                 "(docs/scene-files.md); other options override its fields")
+                            help=text + ("; an axis: a,b,c, lo:hi:n (log-spaced) or lo:hi:n:lin, "
+                                         "with units where the scene is physical" if axes else ""))
+    parent.add_argument("--material", default=None,
+                        help="beads of this material (steel, stainless steel, brass, aluminium, "
+                             "tungsten carbide, soda-lime glass, ptfe, nylon, or one of "
+                             "--materials); with --diameter and --grains, in SI")
+    parent.add_argument("--floor", default=None,
+                        help="the floor under the last bead: a material, or rigid (default)")
+    parent.add_argument("--materials", default=None,
+                        help="a materials.toml that adds or overrides materials")
+    parent.add_argument("--scene", default=None,
+                        help="a scene file (TOML): the chain from the top, segment by segment "
+                             "(docs/scene-files.md); other options override its fields")
     for field, (choices, text) in CHOICES.items():
         parent.add_argument(flag(field), dest=field, choices=choices, default=None, help=text)
     parent.add_argument("--literal-deck", action="store_true",
@@ -231,24 +232,27 @@ def progress_printer(args):
 
 # -- from options to library values -------------------------------------------
 
-def scene_from_args(args, axes: dict | None = None) -> Scene:
+def scene_from_args(args, values: dict | None = None, edit=None) -> Scene:
     """The scene the options (or a scene file and the options) describe, checked
-    field by field; units and materials as ``inputs`` reads them."""
+    field by field; units and materials as ``inputs`` reads them. ``values``:
+    fields given instead of the options' (one point of a sweep's axes);
+    ``edit``: what ``inputs.load_file`` does to the scene file first."""
     from .. import inputs
-    given = {k: v for k, v in vars(args).items() if k in SCENE_FIELDS and v is not None}
+    given = {k: v for k, v in vars(args).items() if k in SCENE_FIELDS and v is not None
+             and k not in (values or {})}
     if args.literal_deck:
         given["compact_deck"] = False
     if getattr(args, "no_window", False):
         given["window"] = False
     if getattr(args, "no_forces", False):
         given["forces"] = False
-    given.update({k: v[0] for k, v in (axes or {}).items()})
+    given.update(values or {})
     for extra in ("material", "floor"):
         if getattr(args, extra, None) is not None:
             given[extra] = getattr(args, extra)
     materials = getattr(args, "materials", None)
     if getattr(args, "scene", None) is not None:
-        return inputs.load_file(args.scene, overrides=given, materials_file=materials)
+        return inputs.load_file(args.scene, overrides=given, materials_file=materials, edit=edit)
     return inputs.scene(given, materials_file=materials)
 
 
@@ -261,16 +265,25 @@ def prepared(scene: Scene, accept_precision: float | None = None):
 
 
 def sweep_from_args(args) -> list[Scene]:
-    """The sweep's scenes; every value of every axis is checked before any runs."""
-    from ..jobs import sweep
-    axes = {}
-    for field in OPTIONS:
-        text = getattr(args, field)
-        if text is not None:
-            axes[field] = sweep.parse_axis(field, text, field in INTEGER_FIELDS)
-    base = scene_from_args(argparse.Namespace(**{**vars(args), **{f: None for f in axes}}), axes)
-    varying = {k: v for k, v in axes.items() if len(v) > 1}
-    scenes = sweep.expand(base, varying)
+    """The sweep's scenes, every combination of its axes (the options' and
+    ``--set``'s, ``jobs.axes``) built as ``run`` builds one scene, units and
+    scene file included; every scene is checked before any runs."""
+    from ..jobs import axes as ax
+    axes = {field: ax.parse_axis(flag(field), getattr(args, field), field in INTEGER_FIELDS)
+            for field in OPTIONS if getattr(args, field) is not None}
+    sets = [ax.parse_set(text) for text in getattr(args, "set", None) or []]
+    if sets and getattr(args, "scene", None) is None:
+        raise InputError("--set", ax.path_text(sets[0][0]),
+                         "reaches the fields of a scene file; give it with --scene")
+    scenes = []
+    for combo in itertools.product(*axes.values(), *(values for _, values in sets)):
+        point, edits = dict(zip(axes, combo)), combo[len(axes):]
+
+        def edit(doc, label, edits=edits):
+            for (steps, _), value in zip(sets, edits):
+                doc = ax.apply(doc, steps, value, label)
+            return doc
+        scenes.append(scene_from_args(args, point, edit if sets else None))
     for s in scenes:
         prepared(s)
     return scenes

@@ -41,12 +41,16 @@ from ..model.scene import Scene
 CHAIN_TABLES = ("grains", "impulse", "striker", "floor", "repeat", "materials")
 
 
-def load_file(path, overrides: dict | None = None, materials_file=None) -> Scene:
+def load_file(path, overrides: dict | None = None, materials_file=None, edit=None) -> Scene:
     """The Scene a TOML scene file describes; ``overrides`` (fields given beside
-    it, e.g. on the command line) take precedence over the file's run fields."""
+    it, e.g. on the command line) take precedence over the file's run fields.
+    ``edit``: a function of the file's document (and its label) returning the
+    document to read instead (a sweep's ``--set``)."""
     path = Path(path)
     label = path.name
     doc = documents.read(path, "scene")
+    if edit is not None:
+        doc = edit(doc, label)
     overrides = {k: v for k, v in (overrides or {}).items() if v is not None}
     for key in ("material", "diameter", "mass", "eta", "grains", "p", "floor"):
         if key in overrides and "grains" in doc:
@@ -70,21 +74,21 @@ def load_file(path, overrides: dict | None = None, materials_file=None) -> Scene
         fields["v_impulse"] = impulse["velocity"]
     fields.update(overrides)
     if "grains" not in doc:                   # a chain of equal grains in program or SI fields
-        return _named(label, lambda: scene(fields, materials_file))
+        return _named(label, lambda: scene(fields, materials_file), overrides)
     fields = {k: v for k, v in fields.items() if k not in ("grains",)}
     chain = _chain(doc, table, label)
     if chain.striker is not None and "v_impulse" in fields:
         raise InputError(f"{label}: striker", "[striker]", "a striker carries the impulse; give "
                                                            "no [impulse] or v_impulse beside it")
-    return _named(label, lambda: scene({**fields, "chain": chain}, materials_file))
+    return _named(label, lambda: scene({**fields, "chain": chain}, materials_file), overrides)
 
 
-def _named(label: str, make):
-    """Errors of a file's fields name the file."""
+def _named(label: str, make, given=()):
+    """Errors of a file's fields name the file (of a field ``given`` beside it, the field)."""
     try:
         return make()
     except InputError as exc:
-        if exc.option.startswith(label):
+        if exc.option.startswith(label) or exc.option in given:
             raise
         raise InputError(f"{label}: {exc.option}", exc.value, exc.allowed) from None
 

@@ -27,12 +27,9 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
-from . import run as one_run, tasks
+from . import columns, run as one_run, tasks
 from .. import record, store
 from ..analysis.series import QUANTITIES
-from ..errors import InputError
 from ..model.layout import layout
 from ..model.plan import plan as make_plan
 from ..model.scene import Scene
@@ -41,39 +38,6 @@ CACHE_VERSION = 3
 INDEX_JSON = "sweep.json"
 INDEX_CSV = "sweep.csv"
 INDEX_LOCK = ".sweep.lock"
-
-
-def parse_axis(option: str, text: str, integer: bool = False) -> list:
-    """Values of one axis: ``a,b,c``, or ``lo:hi:n`` for n log-spaced values from
-    lo to hi inclusive, or a single value."""
-    def number(t):
-        try:
-            x = float(t)
-        except ValueError:
-            raise InputError(option, text, "expected numbers: a,b,c or lo:hi:n (log-spaced)") from None
-        if not math.isfinite(x):
-            raise InputError(option, text, "expected finite numbers")
-        return x
-
-    if ":" in text:
-        parts = text.split(":")
-        if len(parts) != 3:
-            raise InputError(option, text, "a range is lo:hi:n, n log-spaced values")
-        lo, hi, n = number(parts[0]), number(parts[1]), number(parts[2])
-        if not (lo > 0 and hi > 0):
-            raise InputError(option, text, "a log-spaced range needs lo > 0 and hi > 0")
-        if n != int(n) or n < 1:
-            raise InputError(option, text, "n in lo:hi:n must be a whole number >= 1")
-        values = list(np.geomspace(lo, hi, int(n)))
-    else:
-        values = [number(t) for t in text.split(",") if t.strip()]
-        if not values:
-            raise InputError(option, text, "expected at least one value")
-    if integer:
-        if ":" not in text and any(v != int(v) for v in values):
-            raise InputError(option, text, "expected whole numbers")
-        values = [int(round(v)) for v in values]   # a log range lands on the nearest ones
-    return list(dict.fromkeys(float(v) if not integer else v for v in values))
 
 
 def expand(base: Scene, axes: dict[str, list]) -> list[Scene]:
@@ -182,21 +146,23 @@ def write_index(out: Path, tasks_, entries: dict):
         rows += [r for r in earlier if r.get("key") not in ours and r.get("status") == "ok"
                  and finished(out / tasks.SCENES / r["key"], check=False) is not None]
         rows = list({r["key"]: r for r in rows}.values())
-        store.write_json(out / INDEX_JSON, {"cache_version": CACHE_VERSION, "scenes": rows})
-        inputs = [r["inputs"] for r in rows]
-        varying = [f for f in inputs[0] if len({json.dumps(i.get(f)) for i in inputs}) > 1]
+        varying, units = columns.varying(rows)
+        store.write_json(out / INDEX_JSON, {"cache_version": CACHE_VERSION,
+                                            **({"units": units} if units else {}), "scenes": rows})
         stats = ("", "_stderr", "_systematic")
         table = []
         for r in rows:
-            row = {"key": r["key"], "status": r["status"], **{f: r["inputs"].get(f) for f in varying}}
+            flat = columns.flatten(r["inputs"])
+            row = {"key": r["key"], "status": r["status"],
+                   **{name: flat.get(path) for path, name in varying}}
             for q in QUANTITIES:
                 f = (r.get("exponents") or {}).get(q) or {}
                 for suffix, name in zip(stats, ("exponent", "stderr", "systematic")):
                     value = f.get(name)
                     row[q + suffix] = math.nan if value is None else value
             table.append(row)
-        store.write_csv(out / INDEX_CSV, table,
-                        ["key", "status", *varying, *(q + s for q in QUANTITIES for s in stats)])
+        store.write_csv(out / INDEX_CSV, table, ["key", "status", *(name for _, name in varying),
+                                                 *(q + s for q in QUANTITIES for s in stats)])
 
 
 @dataclasses.dataclass
