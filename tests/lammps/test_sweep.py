@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from granchain.jobs import sweep
@@ -36,9 +37,20 @@ def test_a_sweep_of_real_beads_indexes_its_axes_in_si_and_verifies(tmp_path):
                          capture_output=True, text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     index = json.loads((out / sweep.INDEX_JSON).read_text())
-    assert index["units"] == {"v_impulse_m_s": "m/s"}
-    rows = list(csv.DictReader(open(out / sweep.INDEX_CSV)))
-    speeds = sorted(float(r["v_impulse_m_s"]) for r in rows)
-    assert speeds == pytest.approx([0.1, 0.1 * 10 ** 0.5, 1.0]) and {r["status"] for r in rows} == {"ok"}
+    assert index["units"] == {"v_impulse_m_s": "m/s", "pulse_speed_m_s": "m/s",
+                              "peak_velocity_m_s": "m/s", "peak_force_N": "N"}
+    rows = sorted(csv.DictReader(open(out / sweep.INDEX_CSV)), key=lambda r: float(r["v_impulse_m_s"]))
+    v = np.array([float(r["v_impulse_m_s"]) for r in rows])
+    assert v == pytest.approx([0.1, 0.1 * 10 ** 0.5, 1.0]) and {r["status"] for r in rows} == {"ok"}
+    # a horizontal chain of Hertz contacts is scale invariant: the solitary wave's
+    # speed goes exactly as v^(1/5) and its peak as v, but for the peaks' timing
+    # (a fraction of a sample, fitted over the deeper probes) and the overlap's share
+    # of the spacing (1e-4 at 1 m/s)
+    speed = np.array([float(r["pulse_speed_m_s"]) for r in rows])
+    assert np.polyfit(np.log(v), np.log(speed), 1)[0] == pytest.approx(0.2, abs=2e-3)
+    peak = np.array([float(r["peak_velocity_m_s"]) for r in rows])
+    assert peak / v == pytest.approx(np.full(3, peak[0] / v[0]), rel=1e-3)
+    force = np.array([float(r["peak_force_N"]) for r in rows])
+    assert np.polyfit(np.log(v), np.log(force), 1)[0] == pytest.approx(1.2, abs=5e-3)   # F ~ v^(6/5)
     check = subprocess.run(granchain("verify", str(out)), capture_output=True, text=True, timeout=120)
     assert check.returncode == 0 and "intact" in check.stderr, check.stdout + check.stderr

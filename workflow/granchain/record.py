@@ -66,7 +66,9 @@ class RunRecord:
 
     inputs: the scene's inputs as given; derived: what the plan and the deck
     chose (as in ``scene.json``). exponents: per quantity ``{exponent, stderr,
-    systematic, fit_range}`` or None. crosscheck: ``status`` (one
+    systematic, fit_range}`` or None. measures: the leading pulse's speed,
+    deepest probe, peak velocity and force there (``analysis.pulse``), in the
+    output's units. crosscheck: ``status`` (one
     of ``CROSSCHECK_STATUSES``), ``max_rel_velocity_diff``, ``tolerance``,
     ``resolution``, and for a run that accepted a precision
     ``accepted_precision`` and ``predicted_resolution``. timings:
@@ -86,6 +88,7 @@ class RunRecord:
     exponents: dict = dataclasses.field(default_factory=dict)
     theory_weak: dict = dataclasses.field(default_factory=dict)
     crosscheck: dict = dataclasses.field(default_factory=dict)
+    measures: dict = dataclasses.field(default_factory=dict)
     timings: dict = dataclasses.field(default_factory=dict)
     files: dict = dataclasses.field(default_factory=dict)
     failure: dict | None = None
@@ -120,6 +123,7 @@ class RunRecord:
         """The JSON object of ``granchain run --json``."""
         out = {"status": self.status, "scene": {**self.inputs, "derived": self.derived},
                "exponents": self.exponents, "theory_weak": self.theory_weak,
+               **({"measures": self.measures} if self.measures else {}),
                "crosscheck": self.crosscheck, "timings": self.timings, "files": self.files}
         if self.failure is not None:
             out["failure"] = self.failure
@@ -167,6 +171,7 @@ class RunRecord:
                 arrays = {k: z[k] for k in z.files}
         return cls(status=doc["status"], out=folder, inputs=scene, derived=derived,
                    exponents=doc.get("exponents") or {}, theory_weak=doc.get("theory_weak") or {},
+                   measures=doc.get("measures") or {},
                    crosscheck=doc.get("crosscheck") or {}, timings=doc.get("timings") or {},
                    files=doc.get("files") or {}, failure=doc.get("failure"), probes=arrays)
 

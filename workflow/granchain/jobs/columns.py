@@ -1,5 +1,6 @@
-"""The sweep index's input columns: each scene's inputs flattened to one value
-per field, the fields that vary across the sweep, and their units.
+"""The sweep index's columns: each scene's inputs flattened to one value per
+field, the fields that vary across the sweep, their units, and for a sweep of
+real beads the leading pulse's measures (``analysis.pulse``) in SI.
 
 A nested field is named by its path, ``chain.segments[2].diameter_m`` (lists
 counted from 1, as ``--set`` counts them). A physical scene's inputs are in
@@ -75,3 +76,16 @@ def varying(rows: list[dict]) -> tuple[list[tuple[str, str]], dict[str, str]]:
             if u is not None:
                 units[name] = u
     return out, units
+
+
+# a physical scene's pulse measures (``RunRecord.measures``), in SI, by column
+MEASURES = (("pulse_speed", "m/s"), ("deepest_probe", None), ("peak_velocity", "m/s"),
+            ("peak_force", "N"))
+
+
+def measures(rows: list[dict]) -> list[tuple[str, str, str | None]]:
+    """(measure, column name, unit) of the pulse measures a sweep of physical
+    scenes indexes; none for program-unit scenes (their exponents say it)."""
+    if not any(r["inputs"].get("units") == "si" for r in rows):
+        return []
+    return [(key, column_name(key, u), u) for key, u in MEASURES]

@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 from .. import plots, record, store
-from ..analysis import crosscheck, fits, observables
+from ..analysis import crosscheck, fits, observables, pulse
 from ..engines import guard, registry
 from ..engines.lammps import deck, text as lammps_text
 from ..engines.reference.spec import SCHEMES
@@ -328,6 +328,7 @@ def run(prepared: Prepared | Scene | Plan, out, progress=lambda msg: None,
                            {k: f[k] for k in ("exponent", "stderr", "systematic", "fit_range")})
                        for q, f in measured.fitted.items()},
             theory_weak=theory.weak_exponents(scene.p),
+            measures=pulse.measures(pl, measured.peaks, measured.trajectory.force),
             crosscheck={k: check.get(k) for k in ("status", "max_rel_velocity_diff", "tolerance",
                                                   "resolution", *(prepared.accepted or {}))},
             timings=timings, failure=failure, probes=measured.trajectory.probes_npz(),

@@ -88,6 +88,7 @@ def _entry(scene: Scene, k: str, rec: record.RunRecord | None, state: str,
             "source": state, "worker": worker, "error": rec.message if rec else None,
             "seconds": rec.timings.get("total_s") if rec else None,
             "exponents": rec.exponents if rec else None,
+            "measures": rec.measures if rec else None,
             "crosscheck": rec.crosscheck if rec else None}
 
 
@@ -147,6 +148,8 @@ def write_index(out: Path, tasks_, entries: dict):
                  and finished(out / tasks.SCENES / r["key"], check=False) is not None]
         rows = list({r["key"]: r for r in rows}.values())
         varying, units = columns.varying(rows)
+        measured = columns.measures(rows)
+        units.update({name: u for _, name, u in measured if u is not None})
         store.write_json(out / INDEX_JSON, {"cache_version": CACHE_VERSION,
                                             **({"units": units} if units else {}), "scenes": rows})
         stats = ("", "_stderr", "_systematic")
@@ -154,7 +157,8 @@ def write_index(out: Path, tasks_, entries: dict):
         for r in rows:
             flat = columns.flatten(r["inputs"])
             row = {"key": r["key"], "status": r["status"],
-                   **{name: flat.get(path) for path, name in varying}}
+                   **{name: flat.get(path) for path, name in varying},
+                   **{name: (r.get("measures") or {}).get(key) for key, name, _ in measured}}
             for q in QUANTITIES:
                 f = (r.get("exponents") or {}).get(q) or {}
                 for suffix, name in zip(stats, ("exponent", "stderr", "systematic")):
@@ -162,6 +166,7 @@ def write_index(out: Path, tasks_, entries: dict):
                     row[q + suffix] = math.nan if value is None else value
             table.append(row)
         store.write_csv(out / INDEX_CSV, table, ["key", "status", *(name for _, name in varying),
+                                                 *(name for _, name, _ in measured),
                                                  *(q + s for q in QUANTITIES for s in stats)])
 
 
