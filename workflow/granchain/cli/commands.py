@@ -44,6 +44,9 @@ def _run_options(p):
                    help="run with LAMMPS even where its rounding is predicted beyond the "
                         "cross-check's tolerance, up to this relative precision; the "
                         "cross-check is then reported unresolved, never passed")
+    p.add_argument("--deck-files", action="store_true",
+                   help="with --engine reference: write the LAMMPS deck too (in.granchain, "
+                        "its data and table), to run it later")
 
 
 def _run_prepare(args):
@@ -59,7 +62,7 @@ def _run(args, context) -> int:
     from .. import store
     from ..jobs import run
     prep, out = context
-    rec = run.run(prep, out, progress=progress_printer(args))
+    rec = run.run(prep, out, progress=progress_printer(args), deck_files=args.deck_files)
     if not rec.ok:
         print(f"granchain: {flags_in(rec.message)}", file=sys.stderr)
         if args.json and rec.status == "crosscheck_failed":
@@ -91,6 +94,10 @@ def _deck(args, context) -> int:
 
 def _sweep_options(p):
     p.add_argument("--out", required=True, help="sweep folder")
+    p.add_argument("--plots", action="store_true",
+                   help="draw each scene's figures (snapshots.png, peaks.png) too")
+    p.add_argument("--deck-files", action="store_true",
+                   help="write the LAMMPS deck of a reference-only scene too")
     p.add_argument("--set", action="append", metavar="PATH=VALUES",
                    help="an axis over a field of the --scene file: grains[2].diameter=4 mm:8 mm:9, "
                         "striker.velocity=..., floor.material=brass,steel (segments counted from "
@@ -132,7 +139,8 @@ def _sweep(args, context) -> int:
                               f"sweep, {count['cached']} reused, {len(res.failures)} failed)")
 
     return _sweep_like(lambda: sweep.run(scenes, out, jobs=args.jobs, quiet=args.quiet,
-                                         scheduler=args.scheduler, cluster=args.cluster_spec),
+                                         scheduler=args.scheduler, cluster=args.cluster_spec,
+                                         plots=args.plots, deck_files=args.deck_files),
                        out, line)
 
 

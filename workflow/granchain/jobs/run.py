@@ -276,12 +276,15 @@ def _write_measured(tmp: Path, pl: Plan, measured: Measured, passed: bool) -> No
 
 
 def run(prepared: Prepared | Scene | Plan, out, progress=lambda msg: None,
-        keep_dumps: bool = True, concurrent: bool = True) -> record.RunRecord:
+        keep_dumps: bool = True, concurrent: bool = True, plots: bool = True,
+        deck_files: bool = False) -> record.RunRecord:
     """Run a prepared scene (or a scene or plan, prepared here) into the folder
     ``out``, replaced only by a complete run that passed; returns the run's
     record, whatever its status (see the module). ``keep_dumps=False`` deletes
     LAMMPS's raw dumps once they are read; ``concurrent=False`` runs the two
-    engines one after the other."""
+    engines one after the other; ``plots=False`` draws no figure (a sweep's
+    scenes by default). The LAMMPS deck is written where LAMMPS runs, and for
+    the reference alone only with ``deck_files``."""
     t_start = time.perf_counter()
     if not isinstance(prepared, Prepared):
         prepared = prepare(prepared)
@@ -294,13 +297,15 @@ def run(prepared: Prepared | Scene | Plan, out, progress=lambda msg: None,
         progress(f"warning: the floor's echo reaches grain {sc.measured_depth} at "
                  f"t = {sc.echo_time:.3g}, before the run's end")
     with store.staging(out) as tmp:
-        deck.write(pl, tmp, lay=prepared.layout)
+        if scene.engine == "lammps" or deck_files:
+            deck.write(pl, tmp, lay=prepared.layout)
         try:
             engines = run_engines(prepared, tmp, progress, concurrent)
             measured = measure(prepared, engines, progress)
         except EngineError as exc:
             return _publish_failure(prepared, tmp, out, exc, t_start)
-        draw(prepared, measured, tmp)
+        if plots:
+            draw(prepared, measured, tmp)
         check = measured.check
         passed = check["status"] != "failed"
         status = "ok" if passed else "crosscheck_failed"

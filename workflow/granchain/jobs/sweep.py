@@ -105,9 +105,14 @@ def _cost(s: Scene) -> int:
 
 
 class SweepJob(tasks.Job):
-    """A sweep's scenes for the runner: each one ``run.run`` into its folder."""
+    """A sweep's scenes for the runner: each one ``run.run`` into its folder,
+    with its figures only if ``plots`` and a reference-only scene's LAMMPS deck
+    only if ``deck_files``."""
 
     name = "scene"
+
+    def __init__(self, plots: bool = False, deck_files: bool = False):
+        self.plots, self.deck_files = plots, deck_files
 
     def load(self, task, folder, source):
         rec, why = load(folder)
@@ -121,7 +126,8 @@ class SweepJob(tasks.Job):
         worker = tasks.worker_address()
         t0 = time.perf_counter()
         try:
-            rec = one_run.run(scene, folder, keep_dumps=False, concurrent=False)
+            rec = one_run.run(scene, folder, keep_dumps=False, concurrent=False,
+                              plots=self.plots, deck_files=self.deck_files)
         except Exception as exc:   # anything else: this scene fails, the sweep goes on
             rec = failed(scene, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
         return _entry(scene, task.key, rec, "computed", worker)
@@ -181,13 +187,17 @@ class SweepResult:
 
 
 def run(scenes: list[Scene], out, jobs: int | None = None, quiet: bool = False,
-        stream=sys.stderr, scheduler: str | None = None, cluster: dict | None = None) -> SweepResult:
+        stream=sys.stderr, scheduler: str | None = None, cluster: dict | None = None,
+        plots: bool = False, deck_files: bool = False) -> SweepResult:
     """Run every scene not yet stored under ``out`` (``tasks.run``): on the
     local Dask cluster by default (``jobs`` scene slots, the usable cores
-    otherwise), a running ``scheduler``, or batch-job workers (``cluster``)."""
+    otherwise), a running ``scheduler``, or batch-job workers (``cluster``).
+    A scene draws its figures only with ``plots``, and a reference-only one
+    writes its LAMMPS deck only with ``deck_files``; a stored scene is reused
+    as it is."""
     out = store.check_writable(out, index=INDEX_JSON)
     # every scene planned and keyed: bad input is refused before any runs
     todo = [tasks.Task(key(s), _label(s), _cost(s), s) for s in scenes]
-    entries = tasks.run(SweepJob(), todo, out, jobs=jobs, scheduler=scheduler,
+    entries = tasks.run(SweepJob(plots, deck_files), todo, out, jobs=jobs, scheduler=scheduler,
                         cluster_spec=cluster, quiet=quiet, stream=stream)
     return SweepResult(out, [entries[k] for k in dict.fromkeys(t.key for t in todo)])

@@ -76,9 +76,11 @@ def read_csv(path: Path) -> dict[str, np.ndarray]:
 
 
 def save_npz(path: Path, arrays: dict) -> None:
-    """NumPy arrays to ``path`` (made durable when its folder is sealed)."""
+    """NumPy arrays to ``path``, compressed (zip deflate: a probe's record is
+    mostly the chain at rest before the front; 132 KB to 60 KB on a 30-bead
+    scene), made durable when its folder is sealed."""
     try:
         with open(path, "wb") as fh:
-            np.savez(fh, **arrays)
+            np.savez_compressed(fh, **arrays)
     except OSError as exc:
         raise named(exc, path) from exc
