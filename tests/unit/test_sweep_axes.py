@@ -1,6 +1,7 @@
 """A sweep's axes: their syntax, units, ranges, ``--set`` paths into a scene
 file, refused values, whole numbers, and keys that depend on the inputs only."""
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -139,3 +140,22 @@ def test_the_index_names_nested_axes_by_path_and_records_si_units_once():
     # program-unit scenes keep their fields' names and record no units
     program = [{"inputs": Scene(p=p).inputs()} for p in (1.2, 1.5)]
     assert columns.varying(program) == ([("p", "p")], {})
+
+
+def test_the_journal_keeps_a_scene_at_once_and_the_index_takes_it_in(tmp_path):
+    from granchain.jobs import tasks
+    from granchain.jobs.run import run as run_one
+    out = tmp_path / "sweep"
+    scene = Scene(grains=30, v_impulse=1e-2, engine="reference", probes=4, snapshots=2)
+    key = sweep.key(scene)
+    rec = run_one(scene, out / tasks.SCENES / key, plots=False)
+    entry = sweep._entry(scene, key, rec, "computed")
+    sweep.append_journal(out, entry)
+    with open(out / sweep.JOURNAL, "a") as fh:
+        fh.write('{"key": "cut short by a ki')          # a kill mid-line
+    assert len((out / sweep.JOURNAL).read_text().splitlines()) == 2
+    assert not (out / sweep.INDEX_JSON).exists()          # the journal alone holds it
+    sweep.write_index(out, [], {})                        # another sweep's compaction
+    index = json.loads((out / sweep.INDEX_JSON).read_text())
+    assert [r["key"] for r in index["scenes"]] == [key] and index["scenes"][0]["status"] == "ok"
+    assert not (out / sweep.JOURNAL).exists()

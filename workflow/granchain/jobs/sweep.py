@@ -10,7 +10,9 @@ computes only what is missing; a scene that failed is retried, and so is one
 whose files no longer match its manifest (truncated, edited, or written before
 manifests), saying so. ``OUT/sweep.json`` and ``OUT/sweep.csv`` index every
 scene of the grid with its status (and the finished scenes of other sweeps
-into the same folder), rewritten atomically after each one finishes. The
+into the same folder): each scene that finishes is a durable line of
+``JOURNAL`` at once, and the index is rewritten from it now and then
+(``tasks.INDEX_EVERY_S``) and at the end. The
 scenes run through the one task runner (``tasks``) on Dask (``cluster``).
 Sweeps into one folder may run at once: a scene is claimed by the worker that
 computes it (``store.claim``), and a staging folder is cleared only once its
@@ -23,6 +25,7 @@ import dataclasses
 import itertools
 import json
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -38,6 +41,7 @@ CACHE_VERSION = 3
 INDEX_JSON = "sweep.json"
 INDEX_CSV = "sweep.csv"
 INDEX_LOCK = ".sweep.lock"
+JOURNAL = "sweep.journal"   # a line per scene finished since the index was last rewritten
 
 
 def expand(base: Scene, axes: dict[str, list]) -> list[Scene]:
@@ -138,10 +142,40 @@ class SweepJob(tasks.Job):
     def write_index(self, out, tasks_, entries):
         write_index(out, tasks_, entries)
 
+    def record(self, out, entry):
+        append_journal(out, entry)
+
+
+def append_journal(out: Path, entry: dict) -> None:
+    """One finished scene's entry as a line of ``JOURNAL``, durably, under the
+    index's lock: what a scene costs the index whatever the sweep's size."""
+    line = store.json_line(entry)
+    with store.locked(out / INDEX_LOCK):
+        with open(out / JOURNAL, "a") as fh:
+            fh.write(line)
+            fh.flush()
+            os.fsync(fh.fileno())
+
+
+def _journal(out: Path) -> list[dict]:
+    """The journal's entries (a line cut short by a kill is left out)."""
+    try:
+        lines = (out / JOURNAL).read_text().splitlines()
+    except OSError:
+        return []
+    entries = []
+    for line in lines:
+        try:
+            entries.append(json.loads(line))
+        except ValueError:
+            continue
+    return entries
+
 
 def write_index(out: Path, tasks_, entries: dict):
     """sweep.json and sweep.csv: this sweep's scenes, and the finished scenes of
-    other sweeps into the same folder (the index is the folder's, under a lock)."""
+    other sweeps into the same folder (the index is the folder's, under a lock),
+    those of the journal included; the journal is then emptied."""
     with store.locked(out / INDEX_LOCK):
         rows = [entries.get(t.key) or _entry(t.payload, t.key, None, "pending") for t in tasks_]
         ours = {t.key for t in tasks_}
@@ -149,6 +183,7 @@ def write_index(out: Path, tasks_, entries: dict):
             earlier = json.loads((out / INDEX_JSON).read_text()).get("scenes", [])
         except (OSError, ValueError):
             earlier = []
+        earlier += _journal(out)
         # other sweeps' scenes by their records (verify checks their files)
         rows += [r for r in earlier if r.get("key") not in ours and r.get("status") == "ok"
                  and finished(out / tasks.SCENES / r["key"], check=False) is not None]
@@ -174,6 +209,8 @@ def write_index(out: Path, tasks_, entries: dict):
         store.write_csv(out / INDEX_CSV, table, ["key", "status", *(name for _, name in varying),
                                                  *(name for _, name, _ in measured),
                                                  *(q + s for q in QUANTITIES for s in stats)])
+        if (out / JOURNAL).exists():
+            os.unlink(out / JOURNAL)              # its scenes are in the index now
 
 
 @dataclasses.dataclass

@@ -18,7 +18,9 @@ runner owns the rest:
 - retries: a worker that dies loses only its attempt; the scheduler gives the
   task to another worker (``cluster.RETRIES`` times on the local cluster) and
   then the scene is reported failed with its cause;
-- progress (``progress.Progress``) and the index, rewritten after each scene;
+- progress (``progress.Progress``), each finished scene recorded at once
+  (``Job.record``) and the index rewritten every ``INDEX_EVERY_S`` and at
+  the end, so that a scene costs the same however long the job;
 - an interrupt cancels every task, and the job's finished scenes stay.
 
 Scenes run on Dask (``cluster.connect``): the local cluster by default, a
@@ -30,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import sys
+import time
 from pathlib import Path
 
 from . import cluster
@@ -37,6 +40,7 @@ from .progress import Progress
 from .. import store
 
 SCENES = "scenes"        # OUT/scenes/<key>: one folder per scene
+INDEX_EVERY_S = 5.0      # the longest a job's index waits for its finished scenes
 
 
 def key(document) -> str:
@@ -66,7 +70,10 @@ class Job:
     then checks its manifest. ``compute(task, folder)``: compute the scene into
     ``folder`` and return its entry (in a worker; it reports, never raises).
     ``failed(task, message)``: the entry of a scene whose task could not run.
-    ``write_index(out, tasks, entries)``: the job's index of every task.
+    ``write_index(out, tasks, entries)``: the job's index of every task,
+    rewritten at most every ``INDEX_EVERY_S`` and once all are done;
+    ``record(out, entry)``: what the job keeps of each finished scene at once,
+    at a cost that does not grow with the job (a journal line).
     ``ok(entry)`` and ``note(task, entry)``: what the progress line shows."""
 
     name = "scene"
@@ -82,6 +89,9 @@ class Job:
 
     def write_index(self, out: Path, tasks: list[Task], entries: dict) -> None:
         raise NotImplementedError
+
+    def record(self, out: Path, entry: dict) -> None:
+        """Nothing by default: the index, rewritten now and then, says it all."""
 
     def ok(self, entry: dict) -> bool:
         return entry.get("status") == "ok"
@@ -167,6 +177,7 @@ def run(job: Job, tasks: list[Task], out: Path, jobs: int | None = None,
                 futures = {client.submit(attempt, job, t, scenes / t.key,
                                          key=f"{job.name}-{t.key}-{tag}", pure=False,
                                          priority=t.cost): t for t in todo}
+                written = time.monotonic()
                 try:
                     for fut in as_completed(futures):
                         t = futures[fut]
@@ -178,11 +189,16 @@ def run(job: Job, tasks: list[Task], out: Path, jobs: int | None = None,
                         except Exception as exc:   # the task could not run at all
                             entry = job.failed(t, f"{type(exc).__name__}: {exc}")
                         entries[t.key] = entry
-                        job.write_index(out, tasks, entries)
+                        job.record(out, entry)
+                        if time.monotonic() - written >= INDEX_EVERY_S:
+                            job.write_index(out, tasks, entries)
+                            written = time.monotonic()
                         progress.update(job.ok(entry), job.note(t, entry))
                 except BaseException:
                     client.cancel(list(futures), force=True)
                     raise
+                finally:
+                    job.write_index(out, tasks, entries)     # every scene that finished
     finally:
         progress.close()
     return entries

@@ -33,6 +33,11 @@ def json_text(obj) -> str:
     return json.dumps(_clean(obj), indent=2, allow_nan=False) + "\n"
 
 
+def json_line(obj) -> str:
+    """``obj`` as ``json_text`` has it, on one line (a journal's entry)."""
+    return json.dumps(_clean(obj), allow_nan=False, separators=(",", ":")) + "\n"
+
+
 
 def write_json(path: Path, obj) -> None:
     write_atomic(path, json_text(obj))
