@@ -2,6 +2,7 @@
 script is printed by ``--dry-run``, and a cluster without dask-jobqueue says
 how to install it."""
 
+import importlib.util
 import subprocess
 import sys
 
@@ -20,7 +21,9 @@ def test_the_default_local_cluster_runs_a_sweep(tmp_path):
     out = tmp_path / "L"
     res = granchain("sweep", *GRID, "--out", str(out))
     assert res.returncode == 0, res.stderr
-    assert "Dask dashboard: http://127.0.0.1:" in res.stderr
+    # the dashboard's address only where it opens one: Dask draws it with bokeh
+    has_bokeh = importlib.util.find_spec("bokeh") is not None
+    assert ("Dask dashboard: http://127.0.0.1:" in res.stderr) == has_bokeh, res.stderr
     entries = index(out)
     check_complete(out, entries)
     assert all(e["worker"].startswith("tcp://127.0.0.1:") for e in entries)

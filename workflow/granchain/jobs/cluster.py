@@ -182,9 +182,14 @@ def connect(jobs: int | None = None, scheduler: str | None = None, cluster: dict
 
 
 def dashboard(client) -> str | None:
-    """The dashboard's address, if the scheduler serves one."""
+    """The dashboard's address, if the scheduler serves one: Dask draws it with
+    bokeh where the scheduler runs, and without bokeh the address opens an
+    error page, so then there is none to give."""
+    def bokeh_there() -> bool:
+        import importlib.util
+        return importlib.util.find_spec("bokeh") is not None
     try:
-        link = client.dashboard_link
-    except Exception:   # no bokeh, or a scheduler without a dashboard
+        link = client.dashboard_link if client.run_on_scheduler(bokeh_there) else None
+    except Exception:   # a scheduler without a dashboard, or one that runs nothing
         return None
     return link or None
