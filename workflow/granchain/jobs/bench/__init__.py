@@ -39,6 +39,7 @@ from ...model.scene import Scene
 __all__ = ["run", "dask_against_pool", "SCENES", "SMOKE_SCENES", "COLUMNS"]
 
 SMOKE_GENEROUS_POINTS = 100_000    # the smoke version's naive table (a tiny chain's)
+SMOKE_TIMINGS = 3                  # the smoke version's savings: the best of three runs each
 
 
 def _warm_up(work: Path):
@@ -92,9 +93,12 @@ def run(out: Path, smoke: bool = False, repeats: int | None = None, scenes=None,
         conv = results.get(base_name) or converge(
             base, threshold=SMOKE_CONVERGED if smoke else CONVERGED)
         progress("savings: tailored against naive, then each saving alone")
-        sav = savings(base, conv, work, repeats, progress,
+        # the smoke version's decks run for a fraction of a second, where one
+        # timing is at the mercy of the machine: each is the best of several
+        sav = savings(base, conv, work, SMOKE_TIMINGS if smoke else repeats, progress,
                       naive_grains=2 * make_plan(base).grains if smoke else NAIVE_GRAINS,
-                      generous_points=SMOKE_GENEROUS_POINTS if smoke else Style.generous_points)
+                      generous_points=SMOKE_GENEROUS_POINTS if smoke else Style.generous_points,
+                      naive_repeats=SMOKE_TIMINGS if smoke else 1)
         progress("throughput: every engine with and without the window")
         thr = throughput(base, work, repeats, progress)
         progress(f"  compiled kernel alone {thr['kernel_limit']['atom_steps_per_s']:.3g} atom-steps/s")

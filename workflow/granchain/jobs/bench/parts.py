@@ -57,9 +57,10 @@ def _naive_style(plan: Plan, *only: str, points: int = Style.generous_points) ->
 
 def savings(scene: Scene, conv: Converged, work: Path, repeats: int, progress,
             naive_grains: int = NAIVE_GRAINS,
-            generous_points: int = Style.generous_points) -> dict:
-    """The tailored deck against the naive one (timed once: it is long), and each
-    saving on its own; the naive deck's generous table has ``generous_points`` knots."""
+            generous_points: int = Style.generous_points, naive_repeats: int = 1) -> dict:
+    """The tailored deck against the naive one (timed ``naive_repeats`` times,
+    once by default: it is long), and each saving on its own, each the best of
+    ``repeats`` runs; the naive deck's generous table has ``generous_points`` knots."""
     tailored = make_plan(scene)
     naive = make_plan(naive_scene(scene, naive_grains))
     sc = tailored.schedule
@@ -79,7 +80,7 @@ def savings(scene: Scene, conv: Converged, work: Path, repeats: int, progress,
     out = {}
     for name, (pl, style) in cases.items():
         walls = []
-        for _ in range(1 if name == "naive" else repeats):
+        for _ in range(naive_repeats if name == "naive" else repeats):
             wall, traj = lammps_once(pl, style, work / "run")
             walls.append(wall)
         err = errors(peaks_of(traj, pl), pl, conv)
