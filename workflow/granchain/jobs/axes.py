@@ -13,6 +13,7 @@ errors name them) to each of VALUES, which may also be words (materials).
 
 from __future__ import annotations
 
+import copy
 import math
 import re
 
@@ -139,7 +140,7 @@ def apply(doc: dict, steps: tuple, value, label: str) -> dict:
     """A copy of the scene file's document ``doc`` with the field at ``steps``
     set to ``value``; InputError naming the path if the file has no such place
     (a field may be new, a table or a segment may not)."""
-    out = _copy(doc)
+    out = copy.deepcopy(doc)
     here = out
     for depth, (name, index) in enumerate(steps):
         last = depth == len(steps) - 1
@@ -166,10 +167,3 @@ def apply(doc: dict, steps: tuple, value, label: str) -> dict:
             here = entries[index - 1]
     return out
 
-
-def _copy(x):
-    if isinstance(x, dict):
-        return {k: _copy(v) for k, v in x.items()}
-    if isinstance(x, list):
-        return [_copy(v) for v in x]
-    return x
