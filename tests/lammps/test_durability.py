@@ -20,6 +20,7 @@ import pytest
 
 from granchain import Scene, run, store
 from granchain.jobs import sweep
+import folders
 
 # A child reaches the state the test waits for within seconds on any machine
 # that runs the suite; the limit only keeps a broken child from hanging it.
@@ -124,7 +125,7 @@ def test_a_run_killed_at_each_step_of_publishing(earlier, tmp_path, step, how, k
     again = granchain("run", *SCENE, "--grains", "110", "--out", str(out))
     assert again.returncode == 0, again.stderr
     assert grains(out) == 110 and granchain("verify", str(out)).returncode == 0
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+    assert folders.entries(tmp_path) == ["run"]
 
 
 def test_a_file_size_limit_mid_run_fails_on_one_line_and_keeps_the_earlier_run(earlier, tmp_path):
@@ -133,10 +134,10 @@ def test_a_file_size_limit_mid_run_fails_on_one_line_and_keeps_the_earlier_run(e
     out, before = earlier
     res = granchain("run", *SCENE, "--grains", "120", "--out", str(out),
                     preexec_fn=_limited(150_000))
-    one_line_failure(res, str(tmp_path / ".run.partial-"), "File too large",
+    one_line_failure(res, str(tmp_path / ".staging" / "run.partial-"), "File too large",
                      f"{out} keeps its previous content")
     assert tree(out) == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+    assert folders.entries(tmp_path) == ["run"]
 
 
 def test_a_full_disk_mid_run_fails_on_one_line_and_keeps_the_earlier_run(tmp_path, mount):
@@ -155,7 +156,7 @@ def test_a_full_disk_mid_run_fails_on_one_line_and_keeps_the_earlier_run(tmp_pat
     one_line_failure(res, str(disk), "No space left on device", f"{out} keeps its previous content")
     assert tree(out) == before
     assert granchain("verify", str(out)).returncode == 0
-    assert sorted(p.name for p in disk.iterdir()) == ["filler", "run"]
+    assert folders.entries(disk) == ["filler", "run"]
 
 
 def test_a_read_only_output_is_refused_on_one_line(earlier, tmp_path, mount):
@@ -168,7 +169,7 @@ def test_a_read_only_output_is_refused_on_one_line(earlier, tmp_path, mount):
     res = granchain("run", *SCENE, "--grains", "120", "--out", str(out))
     one_line_failure(res, f"cannot publish {out}", f"{out} keeps its previous content")
     assert tree(out) == before
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+    assert folders.entries(tmp_path) == ["run"]
     assert granchain("verify", str(out)).returncode == 0         # reading needs no writes
 
     parent = tmp_path / "ro"
@@ -215,7 +216,7 @@ def test_two_runs_publishing_into_one_folder_one_wins_whole(earlier, tmp_path):
     assert "was published by another process while this one ran" in results[loser][1]
     assert "Traceback" not in results[loser][1]
     assert grains(out) == winners[0] and granchain("verify", str(out)).returncode == 0
-    assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith("paused")) == ["run"]
+    assert [n for n in folders.entries(tmp_path) if not n.startswith("paused")] == ["run"]
 
 
 def test_verify_finds_files_that_disagree_with_each_other(earlier, tmp_path):

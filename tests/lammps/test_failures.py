@@ -16,6 +16,7 @@ from granchain.engines.lammps import deck, dumps, engine, names, style
 from granchain.errors import EngineError, StabilityError
 from granchain.jobs import run as pipeline
 from granchain.record import RunRecord
+import folders
 
 
 def tree(root: Path) -> dict:
@@ -122,7 +123,7 @@ BREAKS = [
 
 
 def _left_beside(out: Path) -> list[str]:
-    return sorted(p.name for p in out.parent.iterdir())
+    return folders.entries(out.parent)
 
 
 @pytest.mark.parametrize("change, words", [

@@ -58,7 +58,7 @@ INTERRUPTED = textwrap.dedent("""
     out = Path(sys.argv[1])
 
     def interrupt():            # Ctrl-C once LAMMPS is well into its run
-        while not list(out.parent.glob(".run.partial-*/" + names.PROBE_DUMP.format(k=0))):
+        while not list((out.parent / ".staging").glob("run.partial-*/" + names.PROBE_DUMP.format(k=0))):
             time.sleep(0.01)
         time.sleep(0.5)
         os.kill(os.getpid(), signal.SIGINT)
@@ -105,7 +105,7 @@ def test_ctrl_c_on_the_command_line_exits_130_and_leaves_nothing(tmp_path):
                              "--quiet", "--out", str(out)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, preexec_fn=_as_from_a_terminal)
     deadline = time.time() + DEADLINE_S
-    while not list(tmp_path.glob(".run.partial-*/" + names.PROBE_DUMP.format(k=0))):
+    while not list((tmp_path / ".staging").glob("run.partial-*/" + names.PROBE_DUMP.format(k=0))):
         assert proc.poll() is None and time.time() < deadline, "LAMMPS never started"
         time.sleep(0.01)
     time.sleep(0.5)

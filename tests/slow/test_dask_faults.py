@@ -62,7 +62,7 @@ def running_scene_pid(out: Path, timeout: float = 120.0) -> int:
     holds it), once one is part-way through."""
     deadline = time.time() + timeout
     while time.time() < deadline:
-        for lock in (out / "scenes").glob(".*.partial-*/.staging.lock"):
+        for lock in (out / "scenes" / ".staging").glob("*.partial-*/.staging.lock"):
             text = lock.read_text().strip() if lock.exists() else ""
             if text and any(lock.parent.glob("probes.0.dump")):   # LAMMPS is running
                 return int(text)
@@ -146,7 +146,7 @@ def test_two_sweeps_into_one_folder_at_once(tmp_path):
     entries = index(out)
     assert len(entries) == 4
     check_complete(out, entries)
-    assert not list((out / "scenes").glob(".*.partial-*"))   # no attempt left half-done
+    assert not list((out / "scenes" / ".staging").glob("*.partial-*"))   # no attempt left half-done
 
 
 def test_ctrl_c_ends_a_sweep_cleanly(tmp_path):

@@ -19,6 +19,7 @@ import numpy as np
 from granchain import RunRecord, Scene, store
 from granchain.engines.lammps import names
 from granchain.jobs import sweep
+import folders
 
 # Waiting for a state of the killed process: it reaches it within seconds on
 # any machine that runs the suite; the limit only keeps a broken run from
@@ -103,7 +104,7 @@ def test_a_killed_run_leaves_the_earlier_run(tmp_path):
 
     # 2000 grains take ~15 s; killed once LAMMPS has written its first dump
     proc = start("run", "--grains", "2000", "--quiet", "--out", str(out))
-    staging = wait_until(proc, lambda: [p for p in tmp_path.glob(".run.partial-*")
+    staging = wait_until(proc, lambda: [p for p in (tmp_path / ".staging").glob("run.partial-*")
                                         if (p / FIRST_DUMP).exists()])
     time.sleep(0.5)   # well inside the run: LAMMPS and the reference are computing
     kill(proc)
@@ -118,7 +119,7 @@ def test_a_killed_run_leaves_the_earlier_run(tmp_path):
     assert complete_run(out)
     assert json.loads((out / "scene.json").read_text())["inputs"]["grains"] == 200
     # the rerun cleared the killed run's staging (its process is gone, so its lock is free)
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+    assert folders.entries(tmp_path) == ["run"]
 
 
 def test_a_killed_sweep_keeps_only_complete_scenes_and_resumes(tmp_path):
@@ -131,16 +132,16 @@ def test_a_killed_sweep_keeps_only_complete_scenes_and_resumes(tmp_path):
         if not scenes.is_dir():
             return None
         done = [p for p in _folders(scenes) if sweep.finished(p) is not None]
-        running = [p for p in scenes.glob(".*.partial-*") if (p / FIRST_DUMP).exists()]
+        running = [p for p in (scenes / ".staging").glob("*.partial-*") if (p / FIRST_DUMP).exists()]
         return done if done and running else None
 
     done = wait_until(proc, first_done_and_second_running)
     kill(proc)                                    # mid-way through the second scene
 
     # every scene folder left is a complete run; nothing half-written is under its own name
-    folders = _folders(scenes)
-    assert folders and all(complete_run(p) for p in folders)
-    assert not [p for p in folders if p.name.endswith(".failed")]
+    published = _folders(scenes)
+    assert published and all(complete_run(p) for p in published)
+    assert not [p for p in published if p.name.endswith(".failed")]
     # the index parses and calls a scene done only where its folder is complete
     entries, csv_status = _index(out)
     assert len(entries) == 3 and csv_status == {k: e["status"] for k, e in entries.items()}
@@ -163,7 +164,7 @@ def test_a_killed_sweep_keeps_only_complete_scenes_and_resumes(tmp_path):
     for k, mtime in mtimes.items():
         assert (scenes / k / "scene.json").stat().st_mtime_ns == mtime
     # no leftovers: the scene folders and, hidden, the sweep's claim locks
-    assert sorted(p.name for p in scenes.iterdir() if p.name != store.CLAIMS) == sorted(entries)
+    assert folders.entries(scenes, skip=(store.CLAIMS,)) == sorted(entries)
 
 
 def test_a_scene_killed_before_its_publication_is_computed_again(tmp_path):
@@ -181,13 +182,14 @@ def test_a_scene_killed_before_its_publication_is_computed_again(tmp_path):
     scenes = out / "scenes"
     # scene 0 as a worker killed between writing its record and the rename leaves it:
     # complete, record.json included, but still the hidden, locked staging folder
-    killed = scenes / f".{keys[0]}.partial-killed"
+    killed = scenes / ".staging" / f"{keys[0]}.partial-killed"
+    killed.parent.mkdir(exist_ok=True)
     (scenes / keys[0]).rename(killed)
     (killed / store.MARKER).unlink()              # publish() writes it just before the rename
     (killed / store.LOCK).write_text("")          # its process is gone: nobody holds the lock
     assert RunRecord.load(killed).ok              # the record was written, yet does not count
     # and a staging folder as a worker killed mid-run leaves it
-    stale = scenes / f".{keys[1]}.partial-killed"
+    stale = scenes / ".staging" / f"{keys[1]}.partial-killed"
     stale.mkdir()
     (stale / store.LOCK).write_text("")           # staging() makes it first; nobody holds it now
     (stale / "probes.0.dump").write_text("ITEM: TIMESTEP\n0\n")
@@ -196,7 +198,7 @@ def test_a_scene_killed_before_its_publication_is_computed_again(tmp_path):
     again = sweep.run(grid, out, jobs=1, quiet=True)
     assert [e["source"] for e in again.entries] == ["computed", "cached"]
     assert all(e["status"] == "ok" for e in again.entries)
-    assert sorted(p.name for p in scenes.iterdir() if p.name != store.CLAIMS) == sorted(keys)
+    assert folders.entries(scenes, skip=(store.CLAIMS,)) == sorted(keys)
     assert all(complete_run(scenes / k) for k in keys)
 
     # a scene folder without its record (not one granchain writes) is no finished scene
@@ -205,5 +207,5 @@ def test_a_scene_killed_before_its_publication_is_computed_again(tmp_path):
     third = sweep.run(grid, out, jobs=1, quiet=True)
     assert [e["source"] for e in third.entries] == ["cached", "computed"]
     assert all(e["status"] == "ok" for e in third.entries)
-    assert sorted(p.name for p in scenes.iterdir() if p.name != store.CLAIMS) == sorted(keys)
+    assert folders.entries(scenes, skip=(store.CLAIMS,)) == sorted(keys)
     assert all(complete_run(scenes / k) for k in keys)

@@ -38,7 +38,7 @@ def test_killed_sweep_resumes_without_recomputing(tmp_path):
     assert res.returncode == 0, res.stderr
     after = json.loads(index.read_text())["scenes"]
     assert all(e["status"] == "ok" for e in after) and len(after) == 4
-    assert not list((out / "scenes").glob(".*.partial-*"))   # the killed run's staging is cleared
+    assert not list((out / "scenes" / ".staging").glob("*.partial-*"))   # the killed run's staging is cleared
     for k, mtime in done.items():             # finished scenes were not recomputed
         assert (out / "scenes" / k / "scene.json").stat().st_mtime_ns == mtime
         assert next(e for e in after if e["key"] == k)["source"] == "cached"

@@ -7,8 +7,8 @@ def test_a_live_staging_folder_is_kept_and_a_dead_one_cleared(tmp_path):
     out = tmp_path / "run"
     with store.staging(out) as live:
         (live / "partial.txt").write_text("being written")
-        dead = tmp_path / ".run.partial-dead"
-        dead.mkdir()
+        dead = tmp_path / ".staging" / "run.partial-dead"
+        dead.mkdir(parents=True)
         (dead / store.LOCK).write_text("")        # its process is gone: nobody holds the lock
         with store.staging(out) as other:         # a second run of the same folder
             assert live.exists() and not dead.exists()

@@ -47,7 +47,10 @@ def contents(folder: Path) -> str:
 
 
 def beside(folder: Path) -> list[str]:
-    return sorted(p.name for p in folder.parent.iterdir())
+    """The folder's siblings and the store's working folders (in ``.staging``)."""
+    work = folder.parent / ".staging"
+    return sorted([p.name for p in folder.parent.iterdir() if p != work]
+                  + ([p.name for p in work.iterdir()] if work.is_dir() else []))
 
 
 # -- writes ---------------------------------------------------------------------
@@ -111,11 +114,11 @@ PUBLISH = """
 """
 def test_a_run_stranded_by_two_renames_is_put_back(tmp_path):
     """What a kill between the two renames of a publish leaves (the folder gone,
-    the old run in .DIR.old-*/run, no lock held) is restored by the next staging."""
+    the old run in .staging/DIR.old-*/run, no lock held) is restored by the next staging."""
     out = tmp_path / "run"
     published(out, "old")
-    aside = tmp_path / ".run.old-killed"
-    aside.mkdir()
+    aside = tmp_path / ".staging" / "run.old-killed"
+    aside.mkdir(parents=True)
     out.rename(aside / "run")
     with store.staging(out) as tmp:
         assert contents(out) == "old" and store.intact(out)

@@ -10,7 +10,7 @@ and durably; the folders granchain may write into), ``locks``, ``manifest``,
 names every caller needs are here.
 """
 
-from .formats import json_line, json_text, read_csv, read_csv_rows, save_npz, write_csv, write_json
+from .formats import json_line, json_rows, json_text, plain, read_csv, read_csv_rows, save_npz, write_csv, write_json
 from .fs import (StoreError, check_writable, failure, fsync_dir, named, new_file, replaceable,
                  write_atomic)
 from .locks import claim, filesystem, is_free, lock_fd, locked, release_fd
@@ -18,7 +18,7 @@ from .manifest import check_manifest, file_entry, intact, listed, seal
 from .names import BASE, CLAIMS, LOCK, MANIFEST, MARKER
 from .publish import PAUSE_AT, PAUSE_MARKER, identity, publish, recover, staging
 
-__all__ = ["json_line", "json_text", "read_csv", "read_csv_rows", "save_npz", "write_csv", "write_json",
+__all__ = ["json_line", "json_rows", "json_text", "plain", "read_csv", "read_csv_rows", "save_npz", "write_csv", "write_json",
            "StoreError", "check_writable", "failure", "fsync_dir", "named", "new_file",
            "replaceable", "write_atomic", "claim", "filesystem", "is_free", "lock_fd", "locked",
            "release_fd", "check_manifest", "file_entry", "intact", "listed", "seal", "BASE",

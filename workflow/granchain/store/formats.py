@@ -14,8 +14,12 @@ import numpy as np
 from .fs import named, write_atomic
 
 
-def _clean(obj):
+def plain(obj):
     """JSON-ready: NaN and inf become null, numpy scalars plain numbers."""
+    return _clean(obj)
+
+
+def _clean(obj):
     if isinstance(obj, dict):
         return {str(k): _clean(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -33,9 +37,19 @@ def json_text(obj) -> str:
     return json.dumps(_clean(obj), indent=2, allow_nan=False) + "\n"
 
 
-def json_line(obj) -> str:
-    """``obj`` as ``json_text`` has it, on one line (a journal's entry)."""
-    return json.dumps(_clean(obj), allow_nan=False, separators=(",", ":")) + "\n"
+def json_line(obj, clean: bool = True) -> str:
+    """``obj`` as ``json_text`` has it, on one line (a journal's entry);
+    ``clean=False`` for an object already ``plain``."""
+    return json.dumps(_clean(obj) if clean else obj, allow_nan=False,
+                      separators=(",", ":")) + "\n"
+
+
+def json_rows(head: dict, name: str, rows: list) -> str:
+    """``head`` with the list ``rows`` under ``name``, one row to a line: a
+    table thousands of rows long, written and read fast (rows already ``plain``)."""
+    lines = ",\n".join(json.dumps(r, allow_nan=False, separators=(",", ":")) for r in rows)
+    text = json.dumps(_clean(head), allow_nan=False, separators=(",", ":"))
+    return (text[:-1] + ("," if head else "") + f'\n"{name}":[\n{lines}\n]}}\n')
 
 
 

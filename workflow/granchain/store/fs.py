@@ -13,26 +13,38 @@ import os
 import tempfile
 from pathlib import Path
 
-from .names import MARKER
+from .names import LOCK, MARKER
 from ..errors import InputError
 
 
+def staged(folder: Path) -> bool:
+    """A staging folder, locked by the process that builds it: what is written
+    in it is made durable once, when it is sealed (``manifest.seal``)."""
+    return os.path.exists(Path(folder) / LOCK)
+
+
 @contextlib.contextmanager
-def new_file(path: Path, suffix: str = ".tmp"):
+def new_file(path: Path, suffix: str = ".tmp", sync: bool | None = None):
     """A unique temporary name beside ``path`` for the block to write; when the
-    block succeeds it is fsynced and renamed over ``path``, and the rename made
-    durable: a reader sees the old file or the whole new one, and two writers
-    never share a temporary file. Removed if the block fails."""
+    block succeeds it is renamed over ``path`` and, with ``sync``, fsynced
+    first and the rename made durable: a reader sees the old file or the whole
+    new one, and two writers never share a temporary file. Removed if the
+    block fails. ``sync`` is True by default outside a staging folder, whose
+    files ``manifest.seal`` makes durable at once (``staged``)."""
     path = Path(path)
+    if sync is None:
+        sync = not staged(path.parent)
     fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
     os.close(fd)
     tmp = Path(name)
     try:
         yield tmp
-        with open(tmp, "rb+") as fh:
-            os.fsync(fh.fileno())
+        if sync:
+            with open(tmp, "rb+") as fh:
+                os.fsync(fh.fileno())
         os.replace(tmp, path)
-        fsync_dir(path.parent)
+        if sync:
+            fsync_dir(path.parent)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
         raise named(exc, path) from exc
@@ -41,9 +53,10 @@ def new_file(path: Path, suffix: str = ".tmp"):
         raise
 
 
-def write_atomic(path: Path, text: str | bytes) -> None:
-    """``path`` holds ``text`` whole and durably (``new_file``)."""
-    with new_file(path) as tmp:
+def write_atomic(path: Path, text: str | bytes, sync: bool | None = None) -> None:
+    """``path`` holds ``text`` whole, and durably (``new_file``: by default
+    outside a staging folder)."""
+    with new_file(path, sync=sync) as tmp:
         tmp.write_bytes(text.encode() if isinstance(text, str) else text)
 
 

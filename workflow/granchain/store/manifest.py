@@ -45,7 +45,7 @@ def seal(folder: Path) -> dict:
         except OSError as exc:
             raise named(exc, folder / name) from exc
     manifest = {"algorithm": "sha256", "files": files}
-    write_atomic(folder / MANIFEST, json_text(manifest))
+    write_atomic(folder / MANIFEST, json_text(manifest), sync=True)
     for sub in sorted({(folder / n).parent for n in files}):
         fsync_dir(sub)
     return manifest

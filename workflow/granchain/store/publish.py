@@ -1,11 +1,17 @@
 """Staging, recovery and publishing: a folder under its own name is always whole.
 
-Beside DIR live only hidden folders, each with a lock its process holds:
+Beside DIR lives only the hidden folder ``.staging`` (``names.WORK``, empty
+between runs), and in it folders named for DIR, each with a lock its process
+holds:
 
-- ``.DIR.setup-*``: being made (renamed once its lock is held; stale after a minute);
-- ``.DIR.partial-*``: a run being built; after an exchange, the displaced old run
+- ``DIR.setup-*``: being made (renamed once its lock is held; stale after a minute);
+- ``DIR.partial-*``: a run being built; after an exchange, the displaced old run
   (no lock file);
-- ``.DIR.old-*``: where the fallback publish moves the old run aside (``run`` inside).
+- ``DIR.old-*``: where the fallback publish moves the old run aside (``run`` inside).
+
+They are kept apart from DIR's siblings so that finding what a kill left of
+one folder looks only at the folders in the making, never at every folder
+beside it: a sweep's scenes are thousands of siblings.
 """
 
 from __future__ import annotations
@@ -24,7 +30,7 @@ from . import renames
 from .fs import StoreError, failure, fsync_dir, replaceable
 from .locks import is_free, lock_fd, release_fd
 from .manifest import seal
-from .names import BASE, LOCK, MANIFEST
+from .names import BASE, LOCK, MANIFEST, WORK
 from ..errors import InputError
 
 SETUP_STALE_S = 60.0      # a folder still being set up after this long was left by a kill
@@ -57,8 +63,13 @@ def identity(folder: Path) -> str:
     return f"{ino}:{sha}"
 
 
+def work_folder(out: Path) -> Path:
+    """Where the hidden working folders of ``out`` live (``WORK`` beside it)."""
+    return Path(out).parent / WORK
+
+
 def _hidden(out: Path, kind: str) -> list[Path]:
-    return sorted(out.parent.glob(f".{glob.escape(out.name)}.{kind}-*"))
+    return sorted(work_folder(out).glob(f"{glob.escape(out.name)}.{kind}-*"))
 
 
 def recover(out: Path) -> None:
@@ -89,11 +100,13 @@ def recover(out: Path) -> None:
 
 
 def _locked_folder(out: Path, kind: str) -> tuple[Path, int]:
-    """A fresh hidden folder ``.OUT.<kind>-*`` whose LOCK this process holds.
+    """A fresh hidden folder ``WORK/OUT.<kind>-*`` whose LOCK this process holds.
     Made under another name and renamed once locked: a folder named so is never
     seen before its lock is held, so recover() cannot take a live one. The lock
     file says who holds it, ``BASE`` which publication of ``out`` it started from."""
-    setup = Path(tempfile.mkdtemp(prefix=f".{out.name}.setup-", dir=out.parent))
+    work = work_folder(out)
+    work.mkdir(exist_ok=True)
+    setup = Path(tempfile.mkdtemp(prefix=f"{out.name}.setup-", dir=work))
     lock = os.open(setup / LOCK, os.O_CREAT | os.O_RDWR, 0o600)
     try:
         lock_fd(lock, setup / LOCK)
