@@ -38,7 +38,8 @@ def test_a_sweep_of_real_beads_indexes_its_axes_in_si_and_verifies(tmp_path):
     assert res.returncode == 0, res.stderr
     index = json.loads((out / sweep.INDEX_JSON).read_text())
     assert index["units"] == {"v_impulse_m_s": "m/s", "pulse_speed_m_s": "m/s",
-                              "peak_velocity_m_s": "m/s", "peak_force_N": "N"}
+                              "peak_velocity_m_s": "m/s", "peak_force_N": "N",
+                              "sound_speed_m_s": "m/s", "long_wave_speed_m_s": "m/s"}
     rows = sorted(csv.DictReader(open(out / sweep.INDEX_CSV)), key=lambda r: float(r["v_impulse_m_s"]))
     v = np.array([float(r["v_impulse_m_s"]) for r in rows])
     assert v == pytest.approx([0.1, 0.1 * 10 ** 0.5, 1.0]) and {r["status"] for r in rows} == {"ok"}
@@ -54,3 +55,42 @@ def test_a_sweep_of_real_beads_indexes_its_axes_in_si_and_verifies(tmp_path):
     assert np.polyfit(np.log(v), np.log(force), 1)[0] == pytest.approx(1.2, abs=5e-3)   # F ~ v^(6/5)
     check = subprocess.run(granchain("verify", str(out)), capture_output=True, text=True, timeout=120)
     assert check.returncode == 0 and "intact" in check.stderr, check.stdout + check.stderr
+
+
+def test_a_steel_chain_meets_nesterenko_and_falls_to_the_sound_speed(tmp_path):
+    """A horizontal steel chain swept over the impulse, unloaded and precompressed:
+    the solitary wave's speed against Nesterenko's long-wave law for the peak
+    velocity it reaches, and, precompressed, against the sound speed as v -> 0."""
+    out = tmp_path / "steel"
+    res = subprocess.run(granchain("sweep", "--material", "steel", "--diameter", "8 mm",
+                                   "--gravity", "0", "--grains", "60",
+                                   "--v-impulse", "0.01 m/s:2 m/s:6", "--precompression", "0 N,10 N",
+                                   "--engine", "reference", "--out", str(out), "--quiet"),
+                         capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    rows = list(csv.DictReader(open(out / sweep.INDEX_CSV)))
+
+    def column(name, load):
+        chosen = sorted((r for r in rows if float(r["precompression_N"]) == load),
+                        key=lambda r: float(r["v_impulse_m_s"]))
+        return np.array([float(r[name]) if r[name] else np.nan for r in chosen])
+    v, speed, lw = (column(c, 0.0) for c in ("v_impulse_m_s", "pulse_speed_m_s",
+                                              "long_wave_speed_m_s"))
+    assert np.isnan(column("sound_speed_m_s", 0.0)).all()          # an unloaded chain has none
+    # V ~ v^(1/5) exactly (scale invariance), and the discrete chain's wave a fixed
+    # fraction of the long-wave one: a little slower, as its pulse is ~5 grains wide,
+    # where the continuum's neglected terms are ~1 % (measured 0.992); the ratio is the
+    # same to the peaks' timing, a fraction of a sample over the deeper probes
+    assert np.polyfit(np.log(v), np.log(speed), 1)[0] == pytest.approx(0.2, abs=2e-3)
+    ratio = speed / lw
+    assert ratio == pytest.approx(np.full(len(v), ratio.mean()), rel=1e-3)
+    assert 0.98 < ratio.mean() < 1.0
+    # precompressed (10 N): Nesterenko's wave within 2 % at every impulse, and the
+    # weakest pulse at the sound speed to 2 % (linear there, its leading peak a
+    # little behind the front as it disperses); the excess over the sound speed grows
+    # with the impulse
+    loaded, lw10, sound = (column(c, 10.0) for c in ("pulse_speed_m_s", "long_wave_speed_m_s",
+                                                      "sound_speed_m_s"))
+    assert loaded / lw10 == pytest.approx(np.ones(len(v)), abs=0.02)
+    assert loaded[0] / sound[0] == pytest.approx(1.0, abs=0.02)
+    assert np.all(np.diff(loaded / sound) > 0) and loaded[-1] / sound[-1] > 1.3

@@ -100,7 +100,7 @@ def test_a_sweep_of_real_beads_builds_every_scene_in_si(granchain_cli, tmp_path,
         granchain_cli("sweep", "--scene", SCENES / "dimer.toml", "--set",
                       "grains[1].diameter=4 mm:8 mm:3:lin", "--set", "grains[1].material=brass,ptfe",
                       "--v-impulse", "0.1 m/s,0.2 m/s", "--out", tmp_path / "dimer")
-    scenes = seen["scenes"]
+    scenes = [prepared.scene for prepared in seen["scenes"]]     # each checked and planned
     assert len(scenes) == 12
     first = [s.inputs()["chain"]["segments"][0] for s in scenes]
     assert sorted({f["diameter_m"] for f in first}) == pytest.approx([0.004, 0.006, 0.008])
@@ -130,7 +130,7 @@ def test_the_index_names_nested_axes_by_path_and_records_si_units_once():
     args = build_parser().parse_args(["sweep", "--scene", str(SCENES / "dimer.toml"),
                                       "--set", "grains[1].diameter=4 mm,8 mm",
                                       "--precompression", "0 N,1 N", "--out", "x"])
-    rows = [{"inputs": s.inputs()} for s in sweep_from_args(args)]
+    rows = [{"inputs": s.scene.inputs()} for s in sweep_from_args(args)]
     varying, units = columns.varying(rows)
     assert [name for _, name in varying] == ["chain.segments[1].diameter_m", "precompression_N"]
     assert units == {"chain.segments[1].diameter_m": "m", "precompression_N": "N"}
@@ -150,7 +150,7 @@ def test_the_journal_keeps_a_scene_at_once_and_the_index_takes_it_in(tmp_path):
     key = sweep.key(scene)
     rec = run_one(scene, out / tasks.SCENES / key, plots=False)
     entry = sweep._entry(scene, key, rec, "computed")
-    sweep.append_journal(out, entry)
+    sweep.append_journal(out, [entry])
     with open(out / sweep.JOURNAL, "a") as fh:
         fh.write('{"key": "cut short by a ki')          # a kill mid-line
     assert len((out / sweep.JOURNAL).read_text().splitlines()) == 2

@@ -24,6 +24,7 @@ record assembles it, and nothing else does.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import platform
 from importlib import metadata
@@ -216,8 +217,10 @@ def derived(plan, lay) -> dict:
 
 # -- provenance -----------------------------------------------------------------
 
+@functools.lru_cache(maxsize=1)
 def git_commit() -> str | None:
-    """The commit of the code that runs (``-dirty`` with uncommitted changes), if in git."""
+    """The commit of the code that runs (``-dirty`` with uncommitted changes), if in git;
+    asked of git once per process (the code a process runs is the one it imported)."""
     try:
         here = Path(__file__).resolve().parent
         res = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True,
@@ -234,13 +237,17 @@ def git_commit() -> str | None:
 def versions(lammps_version: str | None) -> dict:
     """The versions a run ran with (``scene.json``): granchain, Python, NumPy,
     MDAnalysis (as installed: it is not imported for this) and LAMMPS's."""
+    return {**_installed(), **({"lammps": lammps_version} if lammps_version else {})}
+
+
+@functools.lru_cache(maxsize=1)
+def _installed() -> dict:
+    """The versions ``versions`` reads of the installation, once per process."""
     v = {"granchain": __version__, "python": platform.python_version(), "numpy": np.__version__}
     try:
         v["MDAnalysis"] = metadata.version("MDAnalysis")
     except metadata.PackageNotFoundError:
         pass
-    if lammps_version:
-        v["lammps"] = lammps_version
     return v
 
 

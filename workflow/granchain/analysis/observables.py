@@ -37,6 +37,16 @@ COLUMNS = ("grain", "depth", "v_peak", "t_peak", "a_peak", "t_arrival", "rise_ti
            "speed", "width", "v_peak2", "a_peak2")
 
 
+def _horner(coef: list[float], x: float) -> float:
+    """``np.polyval(coef, x)`` for one number, in its order of operations (the
+    same value to the bit), without an array's overhead: the peaks' refinement
+    evaluates small polynomials some 100 times a probe."""
+    y = 0.0
+    for c in coef:
+        y = y * x + c
+    return y
+
+
 def _vertex(y: np.ndarray, i: int) -> tuple[float, float]:
     """Offset (in samples, within +-1) and height of the maximum near sample i, on
     the polynomial through the five samples i-2..i+2 (three at the record's ends).
@@ -48,39 +58,45 @@ def _vertex(y: np.ndarray, i: int) -> tuple[float, float]:
     lo, hi = max(0, i - 2), min(len(y), i + 3)
     x = np.arange(lo, hi) - i
     coef = np.polyfit(x, y[lo:hi], len(x) - 1)
-    d1, d2 = np.polyder(coef), np.polyder(coef, 2)
+    d1, d2 = np.polyder(coef).tolist(), np.polyder(coef, 2).tolist()
     off = 0.0
     for _ in range(20):   # Newton on p'(x) = 0 from the sample itself
-        curv = np.polyval(d2, off)
+        curv = _horner(d2, off)
         if curv >= 0.0:
             return 0.0, float(y[i])
-        step = np.polyval(d1, off) / curv
+        step = _horner(d1, off) / curv
         off -= step
         if abs(step) < 1e-12:
             break
     if not -1.0 <= off <= 1.0:
         return 0.0, float(y[i])
-    return float(off), float(np.polyval(coef, off))
+    return float(off), _horner(coef.tolist(), off)
 
 
 def leading_peak(y: np.ndarray, fraction: float = LEAD_FRACTION) -> tuple[int, float, float]:
     """Index, sub-sample offset and height of the first local max reaching
     ``fraction`` of max(y). Index -1 if none is complete inside the record."""
-    top = float(np.max(y)) if len(y) else 0.0
+    n = len(y)
+    top = float(np.max(y)) if n else 0.0
     if not top > 0.0:
         return -1, 0.0, np.nan
     above = np.flatnonzero(y >= fraction * top)
-    for i in above:
-        if i == 0:
-            if len(y) > 1 and y[0] >= y[1]:
-                return 0, 0.0, float(y[0])
-            continue
-        if i >= len(y) - 2:
-            return -1, 0.0, np.nan
-        if y[i] >= y[i - 1] and y[i] > y[i + 1]:
-            off, height = _vertex(y, int(i))
-            return int(i), off, height
-    return -1, 0.0, np.nan
+    if above[0] == 0:
+        if n > 1 and y[0] >= y[1]:
+            return 0, 0.0, float(y[0])
+        above = above[1:]
+    # the first sample above the level that is a local maximum or too near the
+    # record's end to be judged
+    inner = np.minimum(above, n - 2)
+    stop = (above >= n - 2) | ((y[above] >= y[above - 1]) & (y[above] > y[inner + 1]))
+    first = np.flatnonzero(stop)
+    if len(first) == 0:
+        return -1, 0.0, np.nan
+    i = int(above[first[0]])
+    if i >= n - 2:
+        return -1, 0.0, np.nan
+    off, height = _vertex(y, i)
+    return i, off, height
 
 
 def next_peak(y: np.ndarray, i: int) -> tuple[int, float, float]:
@@ -88,11 +104,13 @@ def next_peak(y: np.ndarray, i: int) -> tuple[int, float, float]:
     (index, sub-sample offset, height); index -1 if the record ends first."""
     n = len(y)
     k = i + 1
-    while k < n - 1 and not (y[k] <= y[k - 1] and y[k] < y[k + 1]):
-        k += 1                      # down to the trough
+    if k < n - 1:                   # down to the trough
+        trough = np.flatnonzero((y[k:n - 1] <= y[k - 1:n - 2]) & (y[k:n - 1] < y[k + 1:n]))
+        k = k + int(trough[0]) if len(trough) else n - 1
     k += 1
-    while k < n - 2 and not (y[k] >= y[k - 1] and y[k] > y[k + 1]):
-        k += 1                      # up to the next crest
+    if k < n - 2:                   # up to the next crest
+        crest = np.flatnonzero((y[k:n - 2] >= y[k - 1:n - 3]) & (y[k:n - 2] > y[k + 1:n - 1]))
+        k = k + int(crest[0]) if len(crest) else n - 2
     if k >= n - 2:
         return -1, 0.0, np.nan
     off, height = _vertex(y, k)
@@ -108,12 +126,12 @@ def _crossing_before(t, y, i_peak, level):
     j = int(below[-1])
     lo = max(0, min(j - 1, len(y) - 4))
     x = np.arange(lo, min(len(y), lo + 4)) - j
-    coef = np.polyfit(x, y[lo:lo + len(x)] - level, len(x) - 1)
+    coef = np.polyfit(x, y[lo:lo + len(x)] - level, len(x) - 1).tolist()
     a, b = 0.0, 1.0                        # y - level changes sign on [j, j+1]
-    fa = np.polyval(coef, a)
+    fa = _horner(coef, a)
     for _ in range(60):
         m = 0.5 * (a + b)
-        fm = np.polyval(coef, m)
+        fm = _horner(coef, m)
         if (fm < 0.0) == (fa < 0.0):
             a, fa = m, fm
         else:

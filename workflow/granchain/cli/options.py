@@ -264,10 +264,11 @@ def prepared(scene: Scene, accept_precision: float | None = None):
     return prepare(scene, accept_precision)
 
 
-def sweep_from_args(args) -> list[Scene]:
+def sweep_from_args(args) -> list:
     """The sweep's scenes, every combination of its axes (the options' and
     ``--set``'s, ``jobs.axes``) built as ``run`` builds one scene, units and
-    scene file included; every scene is checked before any runs."""
+    scene file included; every scene checked and planned (``prepared``)
+    before any runs."""
     from ..jobs import axes as ax
     axes = {field: ax.parse_axis(flag(field), getattr(args, field), field in INTEGER_FIELDS)
             for field in OPTIONS if getattr(args, field) is not None}
@@ -283,9 +284,7 @@ def sweep_from_args(args) -> list[Scene]:
             for (steps, _), value in zip(sets, edits):
                 doc = ax.apply(doc, steps, value, label)
             return doc
-        scenes.append(scene_from_args(args, point, edit if sets else None))
-    for s in scenes:
-        prepared(s)
+        scenes.append(prepared(scene_from_args(args, point, edit if sets else None)))
     return scenes
 
 

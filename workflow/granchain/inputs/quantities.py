@@ -38,7 +38,13 @@ def is_quantity(value) -> bool:
 
 
 def parse(name: str, value, dimension: str) -> float:
-    """``value`` (a string with a unit) in SI, checked to measure ``dimension``."""
+    """``value`` (a string with a unit) in SI, checked to measure ``dimension``
+    (each text parsed once per process: a sweep gives the same ones to every scene)."""
+    return (_parse if isinstance(value, str) else _parse.__wrapped__)(name, value, dimension)
+
+
+@functools.lru_cache(maxsize=4096)
+def _parse(name: str, value, dimension: str) -> float:
     import pint
     ureg = registry()
     try:

@@ -69,7 +69,9 @@ def varying(rows: list[dict]) -> tuple[list[tuple[str, str]], dict[str, str]]:
     paths = list(dict.fromkeys(p for f in flat for p in f))
     out, units = [], {}
     for path in paths:
-        if len({json.dumps(f.get(path)) for f in flat}) > 1:
+        # a leaf is a number, a word, true/false or null (1, 1.0 and true differ)
+        if len({(type(v), json.dumps(v) if isinstance(v, (list, dict)) else v)
+                for v in (f.get(path) for f in flat)}) > 1:
             u = unit(path, physical)
             name = column_name(path, u)
             out.append((path, name))
@@ -80,7 +82,7 @@ def varying(rows: list[dict]) -> tuple[list[tuple[str, str]], dict[str, str]]:
 
 # a physical scene's pulse measures (``RunRecord.measures``), in SI, by column
 MEASURES = (("pulse_speed", "m/s"), ("deepest_probe", None), ("peak_velocity", "m/s"),
-            ("peak_force", "N"))
+            ("peak_force", "N"), ("sound_speed", "m/s"), ("long_wave_speed", "m/s"))
 
 
 def measures(rows: list[dict]) -> list[tuple[str, str, str | None]]:

@@ -30,7 +30,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import columns, run as one_run, tasks
+from . import columns, costs, run as one_run, tasks
 from .. import record, store
 from ..analysis.series import QUANTITIES
 from ..model.layout import layout
@@ -51,12 +51,16 @@ def expand(base: Scene, axes: dict[str, list]) -> list[Scene]:
             for combo in itertools.product(*(axes[n] for n in names))]
 
 
-def key(scene: Scene) -> str:
+def key(scene: Scene | one_run.Prepared) -> str:
     """A short, stable name for a scene: the hash of its inputs and of what its
     plan and layout derive from them (``record.derived``)."""
-    pl = make_plan(scene)
-    return tasks.key({"cache": CACHE_VERSION, "inputs": scene.inputs(),
-                      "derived": record.derived(pl, layout(pl))})
+    if isinstance(scene, one_run.Prepared):
+        pl, lay = scene.plan, scene.layout
+    else:
+        pl = make_plan(scene)
+        lay = layout(pl)
+    return tasks.key({"cache": CACHE_VERSION, "inputs": pl.scene.inputs(),
+                      "derived": record.derived(pl, lay)})
 
 
 def load(folder: Path) -> tuple[record.RunRecord | None, str | None]:
@@ -88,12 +92,13 @@ def failed(scene: Scene, message: str, seconds: float | None = None) -> record.R
 
 def _entry(scene: Scene, k: str, rec: record.RunRecord | None, state: str,
            worker: str | None = None) -> dict:
-    return {"key": k, "inputs": scene.inputs(), "status": rec.status if rec else state,
+    """A scene's index entry, JSON-ready (``store.plain``): made once, in the worker."""
+    return store.plain({"key": k, "inputs": scene.inputs(), "status": rec.status if rec else state,
             "source": state, "worker": worker, "error": rec.message if rec else None,
             "seconds": rec.timings.get("total_s") if rec else None,
             "exponents": rec.exponents if rec else None,
             "measures": rec.measures if rec else None,
-            "crosscheck": rec.crosscheck if rec else None}
+            "crosscheck": rec.crosscheck if rec else None})
 
 
 def _label(s: Scene) -> str:
@@ -102,10 +107,13 @@ def _label(s: Scene) -> str:
     return label + f", grains={inputs['grains'] if inputs['grains'] is not None else 'auto'}"
 
 
-def _cost(s: Scene) -> int:
-    """A scene's work, in atom-steps of its plan (the Dask priority of its task)."""
-    pl = make_plan(s)
-    return int(pl.grains * pl.steps)
+def task(scene: Scene | one_run.Prepared) -> tasks.Task:
+    """The runner's task of a scene (checked and planned here unless it is
+    already): its key, label and predicted cost; the scene is what a worker
+    gets, and plans again."""
+    prepared = scene if isinstance(scene, one_run.Prepared) else one_run.prepare(scene)
+    return tasks.Task(key(prepared), _label(prepared.scene), costs.seconds(prepared.plan),
+                      prepared.scene)
 
 
 class SweepJob(tasks.Job):
@@ -142,17 +150,17 @@ class SweepJob(tasks.Job):
     def write_index(self, out, tasks_, entries):
         write_index(out, tasks_, entries)
 
-    def record(self, out, entry):
-        append_journal(out, entry)
+    def record(self, out, entries):
+        append_journal(out, entries)
 
 
-def append_journal(out: Path, entry: dict) -> None:
-    """One finished scene's entry as a line of ``JOURNAL``, durably, under the
+def append_journal(out: Path, entries: list[dict]) -> None:
+    """Finished scenes' entries as lines of ``JOURNAL``, durably, under the
     index's lock: what a scene costs the index whatever the sweep's size."""
-    line = store.json_line(entry)
+    lines = "".join(store.json_line(e, clean=False) for e in entries)
     with store.locked(out / INDEX_LOCK):
         with open(out / JOURNAL, "a") as fh:
-            fh.write(line)
+            fh.write(lines)
             fh.flush()
             os.fsync(fh.fileno())
 
@@ -191,15 +199,16 @@ def write_index(out: Path, tasks_, entries: dict):
         varying, units = columns.varying(rows)
         measured = columns.measures(rows)
         units.update({name: u for _, name, u in measured if u is not None})
-        store.write_json(out / INDEX_JSON, {"cache_version": CACHE_VERSION,
-                                            **({"units": units} if units else {}), "scenes": rows})
+        store.write_atomic(out / INDEX_JSON, store.json_rows(
+            {"cache_version": CACHE_VERSION, **({"units": units} if units else {})}, "scenes", rows))
         stats = ("", "_stderr", "_systematic")
         table = []
         for r in rows:
             flat = columns.flatten(r["inputs"])
             row = {"key": r["key"], "status": r["status"],
                    **{name: flat.get(path) for path, name in varying},
-                   **{name: (r.get("measures") or {}).get(key) for key, name, _ in measured}}
+                   **{name: _number((r.get("measures") or {}).get(key))
+                      for key, name, _ in measured}}
             for q in QUANTITIES:
                 f = (r.get("exponents") or {}).get(q) or {}
                 for suffix, name in zip(stats, ("exponent", "stderr", "systematic")):
@@ -213,6 +222,11 @@ def write_index(out: Path, tasks_, entries: dict):
             os.unlink(out / JOURNAL)              # its scenes are in the index now
 
 
+def _number(value):
+    """A measure as a cell: None (not measured) an empty one, as NaN is."""
+    return math.nan if value is None else value
+
+
 @dataclasses.dataclass
 class SweepResult:
     out: Path
@@ -223,7 +237,7 @@ class SweepResult:
         return [e for e in self.entries if e["status"] != "ok"]
 
 
-def run(scenes: list[Scene], out, jobs: int | None = None, quiet: bool = False,
+def run(scenes: list[Scene | one_run.Prepared], out, jobs: int | None = None, quiet: bool = False,
         stream=sys.stderr, scheduler: str | None = None, cluster: dict | None = None,
         plots: bool = False, deck_files: bool = False) -> SweepResult:
     """Run every scene not yet stored under ``out`` (``tasks.run``): on the
@@ -231,10 +245,10 @@ def run(scenes: list[Scene], out, jobs: int | None = None, quiet: bool = False,
     otherwise), a running ``scheduler``, or batch-job workers (``cluster``).
     A scene draws its figures only with ``plots``, and a reference-only one
     writes its LAMMPS deck only with ``deck_files``; a stored scene is reused
-    as it is."""
+    as it is. ``scenes`` may be prepared already (``run.prepare``)."""
     out = store.check_writable(out, index=INDEX_JSON)
-    # every scene planned and keyed: bad input is refused before any runs
-    todo = [tasks.Task(key(s), _label(s), _cost(s), s) for s in scenes]
+    # every scene checked, planned and keyed: bad input is refused before any runs
+    todo = [task(s) for s in scenes]
     entries = tasks.run(SweepJob(plots, deck_files), todo, out, jobs=jobs, scheduler=scheduler,
                         cluster_spec=cluster, quiet=quiet, stream=stream)
     return SweepResult(out, [entries[k] for k in dict.fromkeys(t.key for t in todo)])

@@ -13,14 +13,19 @@ runner owns the rest:
 - recovery: what killed attempts left beside a folder is cleared first
   (``store.recover``); a scene is claimed while it is computed
   (``store.claim``), so that two jobs into one folder never compute it twice;
-- costs: the costliest tasks are submitted first (Dask priorities), so that
-  the last ones to finish are short;
+- costs (``costs``: predicted seconds): the costliest tasks are submitted
+  first (Dask priorities), so that the last ones to finish are short;
+- batches: scenes too small to be worth a Dask task each ride together,
+  ``BATCH_S`` of predicted work to a task (``batches``), each still claimed,
+  computed and published on its own;
 - retries: a worker that dies loses only its attempt; the scheduler gives the
   task to another worker (``cluster.RETRIES`` times on the local cluster) and
   then the scene is reported failed with its cause;
-- progress (``progress.Progress``), each finished scene recorded at once
-  (``Job.record``) and the index rewritten every ``INDEX_EVERY_S`` and at
-  the end, so that a scene costs the same however long the job;
+- progress (``progress.Progress``, its ETA weighted by cost), the scenes of
+  each finished task recorded at once (``Job.record``) and the index
+  rewritten every ``INDEX_EVERY_S`` and at the end, so that a scene costs the
+  same however long the job (a long job's index, whose rewrite takes longer,
+  is rewritten less often: never more than ``INDEX_SHARE`` of the time);
 - an interrupt cancels every task, and the job's finished scenes stay.
 
 Scenes run on Dask (``cluster.connect``): the local cluster by default, a
@@ -40,7 +45,10 @@ from .progress import Progress
 from .. import store
 
 SCENES = "scenes"        # OUT/scenes/<key>: one folder per scene
-INDEX_EVERY_S = 5.0      # the longest a job's index waits for its finished scenes
+INDEX_EVERY_S = 5.0      # the longest a job's index waits for its finished scenes ...
+INDEX_SHARE = 0.05       # ... unless rewriting it would then take more of the job's time
+BATCH_S = 2.0            # predicted seconds of work a Dask task gathers of small scenes
+TASKS_PER_SLOT = 8       # ... but at least this many tasks per slot, so that the slots end together
 
 
 def key(document) -> str:
@@ -52,8 +60,9 @@ def key(document) -> str:
 @dataclasses.dataclass(frozen=True)
 class Task:
     """One scene of a job: ``key`` (its folder's name), ``label`` (for progress),
-    ``cost`` (its priority: work in atom-steps), and ``payload`` (what the job's
-    ``compute`` needs: the scene, the job's own settings)."""
+    ``cost`` (its predicted seconds, ``costs.seconds``: priority, batches, ETA),
+    and ``payload`` (what the job's ``compute`` needs: the scene, the job's own
+    settings)."""
 
     key: str
     label: str
@@ -71,9 +80,9 @@ class Job:
     ``folder`` and return its entry (in a worker; it reports, never raises).
     ``failed(task, message)``: the entry of a scene whose task could not run.
     ``write_index(out, tasks, entries)``: the job's index of every task,
-    rewritten at most every ``INDEX_EVERY_S`` and once all are done;
-    ``record(out, entry)``: what the job keeps of each finished scene at once,
-    at a cost that does not grow with the job (a journal line).
+    rewritten now and then (see the module) and once all are done;
+    ``record(out, entries)``: what the job keeps at once of the scenes of each
+    finished task, at a cost that does not grow with the job (journal lines).
     ``ok(entry)`` and ``note(task, entry)``: what the progress line shows."""
 
     name = "scene"
@@ -90,7 +99,7 @@ class Job:
     def write_index(self, out: Path, tasks: list[Task], entries: dict) -> None:
         raise NotImplementedError
 
-    def record(self, out: Path, entry: dict) -> None:
+    def record(self, out: Path, entries: list[dict]) -> None:
         """Nothing by default: the index, rewritten now and then, says it all."""
 
     def ok(self, entry: dict) -> bool:
@@ -128,6 +137,40 @@ def attempt(job: Job, task: Task, folder: Path) -> dict:
         return entry if entry is not None else job.compute(task, folder)
 
 
+def attempt_all(job: Job, batch: list[Task], scenes: Path) -> list[dict]:
+    """The tasks of one batch in turn (``attempt``); one that cannot run at all
+    (its claim, its folder) is reported failed and the batch goes on."""
+    entries = []
+    for t in batch:
+        try:
+            entries.append(attempt(job, t, scenes / t.key))
+        except Exception as exc:
+            entries.append(job.failed(t, f"{type(exc).__name__}: {exc}"))
+    return entries
+
+
+def batches(todo: list[Task], slots: int) -> list[list[Task]]:
+    """``todo`` as the lists of tasks each Dask task runs, costliest first: a
+    task of ``BATCH_S`` or more alone, smaller ones gathered up to ``BATCH_S``,
+    and never more than 1/``TASKS_PER_SLOT`` of a slot's share of what is left
+    to gather, so that batches shrink towards the end and the slots finish
+    together."""
+    todo = sorted(todo, key=lambda t: -t.cost)
+    left = sum(t.cost for t in todo)
+    share = TASKS_PER_SLOT * max(slots, 1)
+    out, current, gathered = [], [], 0.0
+    for t in todo:
+        if current and gathered + t.cost > min(BATCH_S, left / share):
+            out.append(current)
+            left -= gathered
+            current, gathered = [], 0.0
+        current.append(t)
+        gathered += t.cost
+    if current:
+        out.append(current)
+    return out
+
+
 def worker_address() -> str:
     """The Dask worker this runs on, or ``local``."""
     try:
@@ -159,7 +202,7 @@ def run(job: Job, tasks: list[Task], out: Path, jobs: int | None = None,
             todo.append(t)
             if why is not None:
                 damaged.append((t, why))
-    progress = Progress(len(unique), len(entries), stream=stream, quiet=quiet)
+    progress = Progress([t.cost for t in todo], len(entries), stream=stream, quiet=quiet)
     job.write_index(out, tasks, entries)
     for t, why in damaged:
         progress.note(f"recomputing scene {t.key} ({t.label}): {why}")
@@ -174,26 +217,34 @@ def run(job: Job, tasks: list[Task], out: Path, jobs: int | None = None,
                 # the folder is part of the task's name: on a shared scheduler two
                 # jobs into different folders never share a task
                 tag = hashlib.sha256(str(out).encode()).hexdigest()[:8]
-                futures = {client.submit(attempt, job, t, scenes / t.key,
-                                         key=f"{job.name}-{t.key}-{tag}", pure=False,
-                                         priority=t.cost): t for t in todo}
-                written = time.monotonic()
+                futures = {}
+                for batch in batches(todo, slots):
+                    name = f"{job.name}-{batch[0].key}" + (f"+{len(batch) - 1}" if len(batch) > 1
+                                                           else "")
+                    futures[client.submit(attempt_all, job, batch, scenes, key=f"{name}-{tag}",
+                                          pure=False, priority=sum(t.cost for t in batch))] = batch
+                written, spent = time.monotonic(), 0.0
                 try:
                     for fut in as_completed(futures):
-                        t = futures[fut]
+                        batch = futures[fut]
                         try:
-                            entry = fut.result()
-                        except KilledWorker as exc:
-                            entry = job.failed(t, f"its worker died {cluster.RETRIES + 1} times: "
-                                                  f"{exc}")
+                            got = fut.result()
+                        except KilledWorker as exc:   # what the dead workers published stays
+                            why = f"its worker died {cluster.RETRIES + 1} times: {exc}"
+                            got = [stored(job, t, scenes / t.key, "shared")[0]
+                                   or job.failed(t, why) for t in batch]
                         except Exception as exc:   # the task could not run at all
-                            entry = job.failed(t, f"{type(exc).__name__}: {exc}")
-                        entries[t.key] = entry
-                        job.record(out, entry)
-                        if time.monotonic() - written >= INDEX_EVERY_S:
+                            got = [job.failed(t, f"{type(exc).__name__}: {exc}") for t in batch]
+                        for t, entry in zip(batch, got):
+                            entries[t.key] = entry
+                        job.record(out, got)
+                        if time.monotonic() - written >= max(INDEX_EVERY_S, spent / INDEX_SHARE):
+                            t0 = time.monotonic()
                             job.write_index(out, tasks, entries)
                             written = time.monotonic()
-                        progress.update(job.ok(entry), job.note(t, entry))
+                            spent = written - t0
+                        for t, entry in zip(batch, got):
+                            progress.update(job.ok(entry), job.note(t, entry), t.cost)
                 except BaseException:
                     client.cancel(list(futures), force=True)
                     raise

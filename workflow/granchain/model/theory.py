@@ -5,6 +5,8 @@ Exponents are of power laws in depth ``h`` (grain index from the top):
 per unit time, in the scene's own units.
 """
 
+import math
+
 
 def weak_exponents(p: float) -> dict:
     """Weakly nonlinear exponents for contact exponent ``p``.
@@ -34,6 +36,48 @@ def solitary_speed(v_grain, p, eta, mass) -> float:
         return 0.0
     q = 1.0 / (p + 1.0)
     return (2.0 * q) ** q * (eta / mass) ** q * v_grain ** ((p - 1.0) * q)
+
+
+def sound_speed(p, eta, mass, overlap) -> float:
+    """Long-wave sound speed of a chain statically compressed to ``overlap``,
+    ``sqrt(k/m)`` grains per unit time with ``k = p eta overlap**(p-1)`` the
+    contact's stiffness there; 0 for an unloaded chain (p > 1), which has none."""
+    if overlap <= 0.0:
+        return 0.0
+    return math.sqrt(p * eta * overlap ** (p - 1.0) / mass)
+
+
+def _nesterenko_shape(x: float) -> float:
+    """``V / c_s`` of the Hertz solitary wave whose largest overlap is ``x``
+    times the static one (Nesterenko, Dynamics of Heterogeneous Materials,
+    Springer 2001, Sec. 1.3): 1 as x -> 1, ``sqrt(8/15) x**(1/4)`` for x >> 1."""
+    if x - 1.0 < 1e-3:        # the closed form loses digits to its 0/0 here: its series
+        e = x - 1.0
+        return 1.0 + e / 12.0 - e * e / 72.0
+    return math.sqrt(4.0 / 15.0 * (3.0 + 2.0 * x ** 2.5 - 5.0 * x)) / (x - 1.0)
+
+
+def long_wave_speed(v_grain, p, eta, mass, overlap=0.0) -> float | None:
+    """Nesterenko's long-wave solitary-wave speed, in grains per unit time, for
+    the wave whose grains reach velocity ``v_grain`` (a length per time) in a
+    chain statically compressed to ``overlap``: ``solitary_speed`` unloaded;
+    for a precompressed Hertz chain (p = 3/2) the speed of his Eq. (1.3.50),
+    which falls to ``sound_speed`` as v -> 0, solved with the wave's own
+    relation of overlap to velocity, ``delta_m = overlap + v / V``. None for a
+    precompressed chain of another p (no closed form here)."""
+    if overlap <= 0.0:
+        return solitary_speed(v_grain, p, eta, mass)
+    if p != 1.5:
+        return None
+    c = sound_speed(p, eta, mass, overlap)
+    if v_grain <= 0.0:
+        return c
+    from scipy.optimize import brentq
+
+    def gap(speed):          # increasing in speed: the wave's own overlap falls as it speeds up
+        return speed - c * _nesterenko_shape(1.0 + v_grain / (speed * overlap))
+    hi = 2.0 * (c + solitary_speed(v_grain, p, eta, mass))
+    return float(brentq(gap, c, hi, xtol=1e-14 * hi, rtol=1e-13))
 
 
 # -- the leading front (docs/asymptotics.md) -------------------------------------

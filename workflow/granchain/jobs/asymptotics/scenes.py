@@ -22,12 +22,12 @@ import numpy as np
 
 from .study import (CACHE_VERSION, INDEX, RATE_FAST, RATE_LAMMPS, RATE_NUMPY, Study, key,
                     scene_plan)
-from .. import run as one_run, tasks
+from .. import costs, run as one_run, tasks
 from ... import record, store
 from ...analysis import definitions, fits, observables, series
 from ...engines import registry
 from ...engines.trajectory import Trajectory
-from ...model import theory, window
+from ...model import theory
 from ...model.layout import layout
 from ...model.plan import Plan
 from ...model.scene import Scene
@@ -162,14 +162,8 @@ class AsymptoticsJob(tasks.Job):
 
 
 def cost(scene: Scene, per_decade: int) -> dict:
-    """A scene's work in atom-steps: the windowed reference's alone, or, for a
-    LAMMPS scene, LAMMPS's and the reference's on the deck's window blocks."""
-    pl = scene_plan(scene, per_decade)
-    if scene.engine == "lammps":
-        both = window.atom_steps(window.blocks(pl))
-        return {"reference": both, "lammps": both}
-    return {"reference": window.atom_steps(window.blocks(pl, window.REFERENCE_EVERY)),
-            "lammps": 0}
+    """A scene's work in atom-steps (``costs.atom_steps``)."""
+    return costs.atom_steps(scene_plan(scene, per_decade))
 
 
 def estimate(study: Study, cores: int = 2) -> dict:
@@ -198,8 +192,8 @@ def run_scenes(study: Study, out: Path, jobs=None, scheduler=None, cluster=None,
     todo = []
     for s in study.scenes():
         label = f"p={s.p:g}, v_i={s.v_impulse:g}, {s.grains} grains, {s.engine}"
-        todo.append(tasks.Task(key(scene_plan(s, study.per_decade)), label,
-                               sum(cost(s, study.per_decade).values()), s))
+        pl = scene_plan(s, study.per_decade)
+        todo.append(tasks.Task(key(pl), label, costs.seconds(pl), s))
     entries = tasks.run(AsymptoticsJob(study.per_decade), todo, out, jobs=jobs,
                         scheduler=scheduler, cluster_spec=cluster, quiet=quiet, stream=stream)
     return [entries.get(t.key) or {"key": t.key, "status": "pending"} for t in todo]

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from .. import tasks
+from .. import costs, tasks
 from ..paper import FULL as FULL_PAPER
 from ... import record
 from ...analysis import fits, series
@@ -24,9 +24,7 @@ MATCH_SIGMAS = 2.0          # a fit "reproduces" a paper number within this many
 MIN_SPAN = 4.0              # fit ranges of the study span at least this factor in depth
 SNAPSHOTS_FROM = 10.0       # snapshots start when the leading peak is this deep
 # throughputs the time estimate is made with (atom-steps per second per core)
-RATE_FAST = 5e8             # the reference once compiled
-RATE_NUMPY = 1.1e8          # the reference in NumPy
-RATE_LAMMPS = 3.3e7         # LAMMPS, pair table, one core
+RATE_FAST, RATE_NUMPY, RATE_LAMMPS = costs.RATE_REFERENCE, costs.RATE_NUMPY, costs.RATE_LAMMPS
 
 
 @dataclasses.dataclass(frozen=True)
