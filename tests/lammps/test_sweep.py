@@ -94,3 +94,25 @@ def test_a_steel_chain_meets_nesterenko_and_falls_to_the_sound_speed(tmp_path):
     assert loaded / lw10 == pytest.approx(np.ones(len(v)), abs=0.02)
     assert loaded[0] / sound[0] == pytest.approx(1.0, abs=0.02)
     assert np.all(np.diff(loaded / sound) > 0) and loaded[-1] / sound[-1] > 1.3
+
+
+def test_a_sweep_from_python_returns_its_index_and_draws_any_column(tmp_path):
+    import granchain
+    from matplotlib import image
+    out = tmp_path / "api"
+    t = granchain.sweep(out, material="steel", diameter="8 mm", gravity=0, grains=30,
+                        v_impulse=["0.1 m/s", "0.3 m/s"], precompression="0 N,1 N",
+                        engine="reference")
+    assert len(t) == 4 and set(t["status"]) == {"ok"}
+    assert sorted(set(t["v_impulse_m_s"])) == pytest.approx([0.1, 0.3])
+    assert t.units["pulse_speed_m_s"] == "m/s" and np.all(t["pulse_speed_m_s"] > 0)
+    # the command line's index, row for row
+    rows = list(csv.DictReader(open(out / sweep.INDEX_CSV)))
+    assert [r["key"] for r in rows] == list(t["key"])
+    path = t.plot("v_impulse:pulse_speed:precompression")
+    assert path == out / "plot_pulse_speed_m_s_vs_v_impulse_m_s_by_precompression_N.png"
+    assert image.imread(path).shape[2] in (3, 4)          # a PNG a reader opens
+    with pytest.raises(granchain.InputError, match="colour"):
+        granchain.sweep(out, colour="red")
+    with pytest.raises(granchain.InputError, match="--plot|plot"):
+        t.plot("v_impulse:nothing")

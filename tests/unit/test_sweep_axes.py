@@ -115,6 +115,9 @@ def test_a_sweep_of_real_beads_builds_every_scene_in_si(granchain_cli, tmp_path,
     (["--scene", SCENES / "dimer.toml", "--set", "grains[3].diameter=4 mm"], "grains[3]"),
     (["--scene", SCENES / "dimer.toml", "--set", "grains[1].diameter=4 m/s"], "grains[1].diameter"),
     (["--set", "grains[1].diameter=4 mm"], "give it with --scene"),
+    (["--scene", SCENES / "steel.toml", "--v-impulse", "0.1 m/s,0.2 m/s", "--plot",
+      "v_impulse:nothing"], "--plot"),
+    (["--scene", SCENES / "steel.toml", "--plot", "v_impulse"], "X:Y or X:Y:BY"),
 ])
 def test_a_wrong_axis_is_refused_on_one_line_before_anything_runs(granchain_cli, tmp_path, args, words):
     ran = granchain_cli("sweep", *args, "--out", tmp_path / "s")

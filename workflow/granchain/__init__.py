@@ -9,6 +9,12 @@ The library in four calls::
     record = granchain.run(scene, out="runs/demo")         # the run, published whole
     record.status, record.exponents["velocity"]["exponent"], record.probes["velocity"]
 
+and a parameter study, the command line's ``sweep`` from Python::
+
+    table = granchain.sweep("sweeps/steel", material="steel", diameter="8 mm", gravity=0,
+                            grains=30, v_impulse="0.1 m/s:1 m/s:10", engine="reference")
+    table["v_impulse_m_s"], table["pulse_speed_m_s"]
+
 ``run`` never changes matplotlib's backend, the working directory or the
 environment, and starts no process, so it is safe in a notebook or a thread;
 LAMMPS runs in a worker thread of its own, stopped if the run is interrupted.
@@ -37,5 +43,38 @@ def run(scene: Scene, out="granchain-run", progress=None,
                        progress=progress or (lambda msg: None))
 
 
-__all__ = ["Scene", "Plan", "plan", "run", "RunRecord", "InputError", "EngineError",
+def sweep(out, *, scene=None, set=(), materials=None, jobs: int | None = None,
+          scheduler: str | None = None, plots: bool = False, deck_files: bool = False,
+          quiet: bool = True, **axes):
+    """Run a parameter study into the folder ``out``, as ``granchain sweep``
+    does, and return its index as a table (``jobs.table.Table``: a column by
+    name, ``table["pulse_speed_m_s"]``, and ``rows``, ``units``).
+
+    ``axes``: any option of ``granchain run`` by its field's name, one value or
+    an axis, as the command line takes it (``v_impulse="0.1 m/s:1 m/s:10"``,
+    ``p=[1.2, 1.5]``, ``material="steel"``); ``scene``: a scene file, whose
+    fields ``set`` reaches (``["grains[1].diameter=4 mm:8 mm:9"]``);
+    ``materials``: a materials file. Every scene is checked before any runs
+    (InputError naming the option); a stored scene is reused. ``jobs``,
+    ``scheduler``: the Dask cluster (docs/scaling.md)."""
+    from .cli.main import build_parser
+    from .cli.options import OPTIONS, SCENE_FIELDS, sweep_from_args
+    from .jobs import sweep as sweeps, table
+    args = build_parser().parse_args(["sweep", "--out", str(out)])
+    words = {"material", "floor"}
+    for name, value in axes.items():
+        if name not in SCENE_FIELDS | words:
+            raise InputError(name, value, f"is no field of a scene; the fields are "
+                                          f"{', '.join(sorted(OPTIONS))}, material, floor")
+        if isinstance(value, (list, tuple)):
+            value = ",".join(str(v) for v in value)
+        setattr(args, name, value if name in words or name not in OPTIONS else str(value))
+    args.scene, args.set, args.materials = scene, list(set), materials
+    scenes = sweep_from_args(args)
+    sweeps.run(scenes, out, jobs=jobs, quiet=quiet, scheduler=scheduler, plots=plots,
+               deck_files=deck_files)
+    return table.read(out)
+
+
+__all__ = ["Scene", "Plan", "plan", "run", "sweep", "RunRecord", "InputError", "EngineError",
            "StabilityError", "__version__"]

@@ -144,6 +144,38 @@ def theory_line(x, values, label, ax, **style):
     return ax
 
 
+# -- a sweep's index ---------------------------------------------------------------
+
+def _spans_decades(values) -> bool:
+    v = np.asarray(values, float)
+    v = v[np.isfinite(v)]
+    return len(v) > 1 and bool(np.all(v > 0)) and v.max() / v.min() >= 10.0
+
+
+def sweep_curves(x, y, by=None, names=("x", "y", None), units=None):
+    """``y`` against ``x``, one curve per value of ``by`` (or one curve), from
+    a sweep's index; log axes where a column spans decades of positive values."""
+    ax = _axes(None)
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    groups = [(None, np.ones(len(x), bool))] if by is None else [
+        (b, np.asarray(by) == b) for b in sorted(set(np.asarray(by).tolist()))]
+    units = units or {}
+    for value, chosen in groups:
+        ok = chosen & np.isfinite(x) & np.isfinite(y)
+        order = np.argsort(x[ok])
+        label = None if value is None else f"{names[2]} = {value:g}" if isinstance(
+            value, float) else f"{names[2]} = {value}"
+        ax.plot(x[ok][order], y[ok][order], "o-", ms=4, mfc="none", lw=0.8, label=label)
+    for axis, values, name in (("x", x, names[0]), ("y", y, names[1])):
+        if _spans_decades(values):
+            getattr(ax, f"set_{axis}scale")("log")
+        unit = units.get(name)
+        getattr(ax, f"set_{axis}label")(name + (f" [{unit}]" if unit else ""))
+    if by is not None:
+        ax.legend(fontsize="small", framealpha=0.8)
+    return ax
+
+
 # -- the benchmark ---------------------------------------------------------------
 
 _FAMILIES = (  # config label prefix -> marker, colour

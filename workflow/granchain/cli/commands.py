@@ -98,6 +98,10 @@ def _sweep_options(p):
                    help="draw each scene's figures (snapshots.png, peaks.png) too")
     p.add_argument("--deck-files", action="store_true",
                    help="write the LAMMPS deck of a reference-only scene too")
+    p.add_argument("--plot", action="append", metavar="X:Y[:BY]",
+                   help="draw column Y of the index against X, one curve per value of BY, into "
+                        "OUT/plot_Y_vs_X[_by_BY].png (e.g. v_impulse:pulse_speed:precompression); "
+                        "repeat for more")
     p.add_argument("--set", action="append", metavar="PATH=VALUES",
                    help="an axis over a field of the --scene file: grains[2].diameter=4 mm:8 mm:9, "
                         "striker.velocity=..., floor.material=brass,steel (segments counted from "
@@ -105,9 +109,13 @@ def _sweep_options(p):
 
 
 def _sweep_prepare(args):
-    from ..jobs import sweep
+    from ..jobs import sweep, table
     where(args)
     scenes = sweep_from_args(args)
+    if args.plot:
+        names, units = sweep.index_columns(scenes)
+        for spec in args.plot:
+            table.check_plot(spec, names, units)
     if args.dry_run:
         return scenes, None
     return scenes, out_folder(args, index=sweep.INDEX_JSON)
@@ -138,10 +146,17 @@ def _sweep(args, context) -> int:
                               f"{count['computed']} computed, {count['shared']} computed by another "
                               f"sweep, {count['cached']} reused, {len(res.failures)} failed)")
 
-    return _sweep_like(lambda: sweep.run(scenes, out, jobs=args.jobs, quiet=args.quiet,
-                                         scheduler=args.scheduler, cluster=args.cluster_spec,
-                                         plots=args.plots, deck_files=args.deck_files),
-                       out, line)
+    def job():
+        res = sweep.run(scenes, out, jobs=args.jobs, quiet=args.quiet, scheduler=args.scheduler,
+                        cluster=args.cluster_spec, plots=args.plots, deck_files=args.deck_files)
+        if args.plot:
+            from ..jobs import table
+            index = table.read(out)
+            for spec in args.plot:
+                print(index.plot(spec))
+        return res
+
+    return _sweep_like(job, out, line)
 
 
 def _reproduce_options(p):

@@ -196,12 +196,9 @@ def write_index(out: Path, tasks_, entries: dict):
         rows += [r for r in earlier if r.get("key") not in ours and r.get("status") == "ok"
                  and finished(out / tasks.SCENES / r["key"], check=False) is not None]
         rows = list({r["key"]: r for r in rows}.values())
-        varying, units = columns.varying(rows)
-        measured = columns.measures(rows)
-        units.update({name: u for _, name, u in measured if u is not None})
+        varying, measured, units = _columns(rows)
         store.write_atomic(out / INDEX_JSON, store.json_rows(
             {"cache_version": CACHE_VERSION, **({"units": units} if units else {})}, "scenes", rows))
-        stats = ("", "_stderr", "_systematic")
         table = []
         for r in rows:
             flat = columns.flatten(r["inputs"])
@@ -211,15 +208,38 @@ def write_index(out: Path, tasks_, entries: dict):
                       for key, name, _ in measured}}
             for q in QUANTITIES:
                 f = (r.get("exponents") or {}).get(q) or {}
-                for suffix, name in zip(stats, ("exponent", "stderr", "systematic")):
+                for suffix, name in zip(STATS, ("exponent", "stderr", "systematic")):
                     value = f.get(name)
                     row[q + suffix] = math.nan if value is None else value
             table.append(row)
-        store.write_csv(out / INDEX_CSV, table, ["key", "status", *(name for _, name in varying),
-                                                 *(name for _, name, _ in measured),
-                                                 *(q + s for q in QUANTITIES for s in stats)])
+        store.write_csv(out / INDEX_CSV, table, _names(varying, measured))
         if (out / JOURNAL).exists():
             os.unlink(out / JOURNAL)              # its scenes are in the index now
+
+
+STATS = ("", "_stderr", "_systematic")     # an exponent's columns: it, its errors
+
+
+def _columns(rows: list[dict]):
+    """The varying inputs (path, column), the measures (key, column, unit) and
+    the units by column of an index of ``rows``."""
+    varying, units = columns.varying(rows)
+    measured = columns.measures(rows)
+    units.update({name: u for _, name, u in measured if u is not None})
+    return varying, measured, units
+
+
+def _names(varying, measured) -> list[str]:
+    return ["key", "status", *(name for _, name in varying), *(name for _, name, _ in measured),
+            *(q + s for q in QUANTITIES for s in STATS)]
+
+
+def index_columns(scenes) -> tuple[list[str], dict]:
+    """The columns, and their units, of the index a sweep of ``scenes`` (or
+    prepared scenes) writes: what ``--plot`` may name before anything runs."""
+    rows = [{"inputs": getattr(s, "scene", s).inputs()} for s in scenes]
+    varying, measured, units = _columns(rows)
+    return _names(varying, measured), units
 
 
 def _number(value):
