@@ -3,6 +3,8 @@ layout's knots, one section per contact class (``pair_style table``)."""
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .names import TABLE_KEYWORD
@@ -32,16 +34,18 @@ def table_rows(plan: Plan, lay: Layout, style: Style = TAILORED,
     at the cutoff, and beyond it the pair is not computed at all (no tension).
     Spacing in r**2 lets LAMMPS use the file's values as its own knots.
     """
-    d0 = lay.diameter
     rlo, n, spacing = table_span(plan, lay, style)
+    return _rows(rlo, lay.diameter, n, spacing, lay.classes[0] if eta is None else eta,
+                 plan.scene.p)
+
+
+def _rows(rlo: float, d0: float, n: int, spacing: str, eta: float, p: float):
     if spacing == "RSQ":
         r = np.sqrt(rlo * rlo + (d0 * d0 - rlo * rlo) * np.arange(n) / (n - 1))
     else:
         r = rlo + (d0 - rlo) * np.arange(n) / (n - 1)
     r[-1] = d0
     delta = d0 - r
-    eta = lay.classes[0] if eta is None else eta
-    p = plan.scene.p
     return r, contact.energy(delta, eta, p), contact.force(delta, eta, p)
 
 
@@ -51,12 +55,20 @@ def table_keyword(k: int) -> str:
 
 
 def table_text(plan: Plan, lay: Layout, style: Style = TAILORED) -> str:
-    """Every contact class's table, one section each (``table_keyword``)."""
-    d0, p = lay.diameter, plan.scene.p
-    rlo, _, spacing = table_span(plan, lay, style)
+    """Every contact class's table, one section each (``table_keyword``). The
+    text is kept for the scenes that follow in the process (a few): scenes of
+    one contact law over one span share it, and formatting its tens of
+    thousands of knots is most of what a small scene's deck costs."""
+    rlo, n, spacing = table_span(plan, lay, style)
+    return _text(float(plan.scene.p), tuple(float(e) for e in lay.classes), float(lay.diameter),
+                 float(rlo), int(n), spacing)
+
+
+@functools.lru_cache(maxsize=4)
+def _text(p: float, classes: tuple, d0: float, rlo: float, n: int, spacing: str) -> str:
     lines = []
-    for k, eta in enumerate(lay.classes):
-        r, e, f = table_rows(plan, lay, style, eta)
+    for k, eta in enumerate(classes):
+        r, e, f = _rows(rlo, d0, n, spacing, eta, p)
         fplo = -p * eta * (d0 - rlo) ** (p - 1.0)   # dF/dr at both ends (p >= 1)
         fphi = -eta if p == 1.0 else 0.0
         header = f"N {len(r)} {spacing} {fmt(rlo)} {fmt(d0)} FPRIME {fmt(fplo)} {fmt(fphi)}"
