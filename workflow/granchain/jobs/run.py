@@ -79,6 +79,19 @@ def prepare(scene: Scene | Plan, accept_precision: float | None = None) -> Prepa
 
 # -- engines ------------------------------------------------------------------------
 
+def warm_up(scene: Scene | Plan) -> None:
+    """What a process's first run of a scene like ``scene`` would do once,
+    done now: the reference's kernels compiled or loaded, and for a LAMMPS
+    scene MPICH, LAMMPS and MDAnalysis loaded (a sweep's workers, before their
+    first scene)."""
+    pl = scene if isinstance(scene, Plan) else make_plan(scene)
+    registry.reference().warm_up(pl)
+    if pl.scene.engine == "lammps":
+        from ..engines.lammps import imports, session
+        session.Session(None).close()
+        imports.quietly("MDAnalysis")
+
+
 @dataclasses.dataclass(frozen=True)
 class Engines:
     """What the engines left: the reference's run, LAMMPS's trajectory (None
@@ -92,30 +105,33 @@ class Engines:
 
 
 def run_engines(prepared: Prepared, folder: Path, progress=lambda msg: None,
-                concurrent: bool = True) -> Engines:
+                concurrent: bool = True, figures: bool = True) -> Engines:
     """Both engines on the deck already written in ``folder``: LAMMPS in its
     worker thread and the reference here at the same time (``concurrent``: two
     cores), or the reference first and then LAMMPS (one core, as a sweep's slot
     has). Either engine blowing up raises StabilityError once LAMMPS has
-    stopped (LAMMPS's own error first, as it runs to its end)."""
+    stopped (LAMMPS's own error first, as it runs to its end). ``figures``:
+    matplotlib is made ready meanwhile, for the figures that follow."""
     pl = prepared.plan
     reference = registry.reference()
     with_lammps = pl.scene.engine == "lammps"
     progress(f"{'LAMMPS and the reference' if with_lammps else 'reference'}: "
              f"{pl.grains} grains, {pl.steps} steps of {pl.dt:.3g}")
     reference.warm_up(pl)        # before LAMMPS's thread starts (Reference.warm_up says why)
-    plots.prepare()
+    warm_plots = plots.warm_up if figures else (lambda: None)
+    if figures:
+        plots.prepare()
     if not with_lammps:
         return Engines(reference.run(pl))
     ref = failure = None
     if not concurrent:
         ref = reference.run(pl)
-        plots.warm_up()
+        warm_plots()
     with registry.get("lammps").start(pl, folder, prepared.layout) as running:
         if ref is None:
             try:
                 ref = reference.run(pl)
-                plots.warm_up()      # this core is otherwise idle while LAMMPS runs
+                warm_plots()         # this core is otherwise idle while LAMMPS runs
             except StabilityError as exc:
                 failure = exc
         running.wait(read=failure is None)
@@ -300,7 +316,7 @@ def run(prepared: Prepared | Scene | Plan, out, progress=lambda msg: None,
         if scene.engine == "lammps" or deck_files:
             deck.write(pl, tmp, lay=prepared.layout)
         try:
-            engines = run_engines(prepared, tmp, progress, concurrent)
+            engines = run_engines(prepared, tmp, progress, concurrent, figures=plots)
             measured = measure(prepared, engines, progress)
         except EngineError as exc:
             return _publish_failure(prepared, tmp, out, exc, t_start)

@@ -133,6 +133,9 @@ class SweepJob(tasks.Job):
         worker = tasks.worker_address() if source == "shared" else None
         return _entry(task.payload, task.key, rec, source, worker), None
 
+    def warm(self, payload):
+        one_run.warm_up(payload)
+
     def compute(self, task, folder):
         scene = task.payload
         worker = tasks.worker_address()

@@ -83,7 +83,9 @@ class Job:
     rewritten now and then (see the module) and once all are done;
     ``record(out, entries)``: what the job keeps at once of the scenes of each
     finished task, at a cost that does not grow with the job (journal lines).
-    ``ok(entry)`` and ``note(task, entry)``: what the progress line shows."""
+    ``ok(entry)`` and ``note(task, entry)``: what the progress line shows.
+    ``warm(payload)``: what each worker does once before its first task (on
+    the costliest task's payload), so that no scene pays for it."""
 
     name = "scene"
 
@@ -101,6 +103,9 @@ class Job:
 
     def record(self, out: Path, entries: list[dict]) -> None:
         """Nothing by default: the index, rewritten now and then, says it all."""
+
+    def warm(self, payload) -> None:
+        """Nothing by default."""
 
     def ok(self, entry: dict) -> bool:
         return entry.get("status") == "ok"
@@ -214,6 +219,10 @@ def run(job: Job, tasks: list[Task], out: Path, jobs: int | None = None,
                 link = cluster.dashboard(client)
                 if link:
                     progress.note(f"Dask dashboard: {link}")
+                try:                     # best effort: a scene reports its own failures
+                    client.run(job.warm, max(todo, key=lambda t: t.cost).payload)
+                except Exception:
+                    pass
                 # the folder is part of the task's name: on a shared scheduler two
                 # jobs into different folders never share a task
                 tag = hashlib.sha256(str(out).encode()).hexdigest()[:8]
