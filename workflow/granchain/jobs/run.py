@@ -87,9 +87,7 @@ def warm_up(scene: Scene | Plan) -> None:
     pl = scene if isinstance(scene, Plan) else make_plan(scene)
     registry.reference().warm_up(pl)
     if pl.scene.engine == "lammps":
-        from ..engines.lammps import imports, session
-        session.Session(None).close()
-        imports.quietly("MDAnalysis")
+        registry.get("lammps").warm_up()
 
 
 @dataclasses.dataclass(frozen=True)

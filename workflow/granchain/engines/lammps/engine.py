@@ -16,7 +16,7 @@ import shutil
 import time
 from pathlib import Path
 
-from . import deck, dumps, executable, log
+from . import deck, dumps, executable, imports, log
 from .names import INPUT, LOG
 from .script import setup_text
 from .session import JOIN_S, Session
@@ -106,6 +106,12 @@ class Lammps:
 
     def __init__(self, ranks: int = 0):
         self.ranks = ranks
+
+    def warm_up(self) -> None:
+        """Load MPICH, LAMMPS (one instance, closed) and MDAnalysis now, as a
+        process's first run would (a sweep's workers, before their first scene)."""
+        Session(None).close()
+        imports.quietly("MDAnalysis")
 
     def start(self, plan, folder, lay: Layout | None = None, style: Style = TAILORED) -> Running:
         """LAMMPS running the deck already written in ``folder`` (in-process)."""
