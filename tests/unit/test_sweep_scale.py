@@ -73,3 +73,12 @@ def test_nesterenko_falls_to_the_sound_speed_and_rises_to_the_unloaded_wave():
     assert theory._nesterenko_shape(1.0 + 1e-3 - 1e-12) == pytest.approx(
         theory._nesterenko_shape(1.0 + 1e-3 + 1e-12), rel=1e-10)
     assert theory.long_wave_speed(0.1, 2.0, eta, m, d0) is None      # no closed form but Hertz
+
+
+def test_verify_reads_a_stopped_sweeps_journal_and_finds_a_damaged_line(tmp_path):
+    from granchain import verify
+    path = tmp_path / "sweep.journal"
+    path.write_text('{"key":"a","status":"ok"}\n{"key":"b",\n{"key":"c","status":"ok"}\n{"key":"d"')
+    found = []
+    assert sorted(verify._journal(path, found)) == ["a", "c"]
+    assert found == ["sweep.journal: line 2 does not read"]      # the cut last line is no damage

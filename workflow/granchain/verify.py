@@ -16,8 +16,10 @@ with each other whatever the manifest says:
   grains of ``peaks.csv``.
 
 A sweep folder's ``sweep.json`` and ``sweep.csv`` must read and agree (the same
-keys, the same statuses, the same exponents), and every scene the index calls
-``ok`` must be there, intact, ``ok`` and with the index's inputs and exponents;
+keys, the same statuses, the same exponents); the scenes of ``sweep.journal``
+(finished since the index was last rewritten, left by a sweep that was
+stopped) are the index's too, and every line of it must read but a last one a
+kill cut short. Every scene the index calls ``ok`` must be there, intact, ``ok`` and with the index's inputs and exponents;
 every scene folder is checked as a run folder. A folder without a manifest
 (written before manifests) is reported as ``no manifest``: its damage is unknown,
 so it is not called intact.
@@ -46,10 +48,34 @@ ALWAYS = (FILES["scene"], FILES["record"])
 SCENES = "scenes"          # jobs.tasks.SCENES
 
 
-def _index_names() -> tuple[str, str]:
-    """A sweep folder's index files, ``sweep.json`` and ``sweep.csv`` (``jobs.sweep``)."""
-    from .jobs.sweep import INDEX_CSV, INDEX_JSON
-    return INDEX_JSON, INDEX_CSV
+def _index_names() -> tuple[str, str, str]:
+    """A sweep folder's index files, ``sweep.json``, ``sweep.csv`` and
+    ``sweep.journal`` (``jobs.sweep``)."""
+    from .jobs.sweep import INDEX_CSV, INDEX_JSON, JOURNAL
+    return INDEX_JSON, INDEX_CSV, JOURNAL
+
+
+def _journal(path: Path, found: list) -> dict:
+    """The entries of a sweep's journal by key; a line that does not read is
+    reported unless it is the last and unfinished (a kill cut it short)."""
+    try:
+        lines = path.read_text().split("\n")
+    except FileNotFoundError:
+        return {}
+    except OSError as exc:
+        found.append(f"{path.name}: cannot be read ({exc.strerror})")
+        return {}
+    entries = {}
+    for i, line in enumerate(lines):
+        if not line:
+            continue
+        try:
+            entry = json.loads(line)
+            entries[entry["key"]] = entry
+        except (ValueError, KeyError, TypeError):
+            if i < len(lines) - 1:
+                found.append(f"{path.name}: line {i + 1} does not read")
+    return entries
 
 
 def _close(a, b) -> bool:
@@ -176,7 +202,7 @@ def check_sweep(folder: Path) -> tuple[list[str], int]:
     folder = Path(folder)
     found = []
     index, table = {}, {}
-    index_json, index_csv = _index_names()
+    index_json, index_csv, journal = _index_names()
     try:
         doc = json.loads((folder / index_json).read_text())
         index = {e["key"]: e for e in doc["scenes"]}
@@ -205,6 +231,7 @@ def check_sweep(folder: Path) -> tuple[list[str], int]:
                 if cell is not None and not _close(float(cell) if cell else None, value):
                     found.append(f"{index_csv}: scene {k}'s {q} exponent is not "
                                  f"{index_json}'s")
+    index.update(_journal(folder / journal, found))
     scenes = folder / SCENES
     present = sorted(p for p in scenes.iterdir() if p.is_dir() and not p.name.startswith(".")) \
         if scenes.is_dir() else []
