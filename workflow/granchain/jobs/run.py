@@ -79,6 +79,15 @@ def prepare(scene: Scene | Plan, accept_precision: float | None = None) -> Prepa
 
 # -- engines ------------------------------------------------------------------------
 
+def make_ready(scene: Scene | Plan) -> None:
+    """What the next scene's deck costs most, made now (its contact table's
+    text, kept by ``deck.prepare``): a sweep's worker calls it while LAMMPS
+    runs the scene before, when its own thread mostly waits."""
+    pl = scene if isinstance(scene, Plan) else make_plan(scene)
+    if pl.scene.engine == "lammps":
+        deck.prepare(pl, layout(pl))
+
+
 def warm_up(scene: Scene | Plan) -> None:
     """What a process's first run of a scene like ``scene`` would do once,
     done now: the reference's kernels compiled or loaded, and for a LAMMPS
@@ -103,13 +112,14 @@ class Engines:
 
 
 def run_engines(prepared: Prepared, folder: Path, progress=lambda msg: None,
-                concurrent: bool = True, figures: bool = True) -> Engines:
+                concurrent: bool = True, figures: bool = True, meanwhile=None) -> Engines:
     """Both engines on the deck already written in ``folder``: LAMMPS in its
     worker thread and the reference here at the same time (``concurrent``: two
     cores), or the reference first and then LAMMPS (one core, as a sweep's slot
     has). Either engine blowing up raises StabilityError once LAMMPS has
     stopped (LAMMPS's own error first, as it runs to its end). ``figures``:
-    matplotlib is made ready meanwhile, for the figures that follow."""
+    matplotlib is made ready meanwhile, for the figures that follow;
+    ``meanwhile()`` is called once while LAMMPS runs (``make_ready``)."""
     pl = prepared.plan
     reference = registry.reference()
     with_lammps = pl.scene.engine == "lammps"
@@ -132,7 +142,7 @@ def run_engines(prepared: Prepared, folder: Path, progress=lambda msg: None,
                 warm_plots()         # this core is otherwise idle while LAMMPS runs
             except StabilityError as exc:
                 failure = exc
-        running.wait(read=failure is None)
+        running.wait(read=failure is None, meanwhile=meanwhile)
         if failure is not None:
             raise failure
         energy = running.energy(ref.energy_error)
@@ -291,14 +301,15 @@ def _write_measured(tmp: Path, pl: Plan, measured: Measured, passed: bool) -> No
 
 def run(prepared: Prepared | Scene | Plan, out, progress=lambda msg: None,
         keep_dumps: bool = True, concurrent: bool = True, plots: bool = True,
-        deck_files: bool = False) -> record.RunRecord:
+        deck_files: bool = False, meanwhile=None) -> record.RunRecord:
     """Run a prepared scene (or a scene or plan, prepared here) into the folder
     ``out``, replaced only by a complete run that passed; returns the run's
     record, whatever its status (see the module). ``keep_dumps=False`` deletes
     LAMMPS's raw dumps once they are read; ``concurrent=False`` runs the two
     engines one after the other; ``plots=False`` draws no figure (a sweep's
     scenes by default). The LAMMPS deck is written where LAMMPS runs, and for
-    the reference alone only with ``deck_files``."""
+    the reference alone only with ``deck_files``. ``meanwhile()``: called once
+    while LAMMPS runs (a sweep makes its next scene ready)."""
     t_start = time.perf_counter()
     if not isinstance(prepared, Prepared):
         prepared = prepare(prepared)
@@ -314,7 +325,8 @@ def run(prepared: Prepared | Scene | Plan, out, progress=lambda msg: None,
         if scene.engine == "lammps" or deck_files:
             deck.write(pl, tmp, lay=prepared.layout)
         try:
-            engines = run_engines(prepared, tmp, progress, concurrent, figures=plots)
+            engines = run_engines(prepared, tmp, progress, concurrent, figures=plots,
+                                  meanwhile=meanwhile)
             measured = measure(prepared, engines, progress)
         except EngineError as exc:
             return _publish_failure(prepared, tmp, out, exc, t_start)

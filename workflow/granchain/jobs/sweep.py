@@ -136,13 +136,14 @@ class SweepJob(tasks.Job):
     def warm(self, payload):
         one_run.warm_up(payload)
 
-    def compute(self, task, folder):
+    def compute(self, task, folder, upcoming=None):
         scene = task.payload
         worker = tasks.worker_address()
         t0 = time.perf_counter()
+        meanwhile = None if upcoming is None else (lambda: one_run.make_ready(upcoming.payload))
         try:
             rec = one_run.run(scene, folder, keep_dumps=False, concurrent=False,
-                              plots=self.plots, deck_files=self.deck_files)
+                              plots=self.plots, deck_files=self.deck_files, meanwhile=meanwhile)
         except Exception as exc:   # anything else: this scene fails, the sweep goes on
             rec = failed(scene, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
         return _entry(scene, task.key, rec, "computed", worker)

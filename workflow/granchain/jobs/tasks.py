@@ -48,7 +48,8 @@ SCENES = "scenes"        # OUT/scenes/<key>: one folder per scene
 INDEX_EVERY_S = 5.0      # the longest a job's index waits for its finished scenes ...
 INDEX_SHARE = 0.05       # ... unless rewriting it would then take more of the job's time
 BATCH_S = 2.0            # predicted seconds of work a Dask task gathers of small scenes
-TASKS_PER_SLOT = 8       # ... but at least this many tasks per slot, so that the slots end together
+TASKS_PER_SLOT = 2       # ... but at least this many tasks per slot, so that the slots end together
+BATCH_LEAST = 2          # small scenes a task takes at least (a scene makes the next one ready)
 
 
 def key(document) -> str:
@@ -76,8 +77,10 @@ class Job:
 
     ``name`` prefixes the Dask keys. ``load(task, folder, source)``: the index
     entry of a stored result the job can reuse, or (None, why not); the runner
-    then checks its manifest. ``compute(task, folder)``: compute the scene into
-    ``folder`` and return its entry (in a worker; it reports, never raises).
+    then checks its manifest. ``compute(task, folder, upcoming)``: compute the scene into
+    ``folder`` and return its entry (in a worker; it reports, never raises);
+    ``upcoming`` is the task the worker runs next, if any (what it can make
+    ready while an engine runs).
     ``failed(task, message)``: the entry of a scene whose task could not run.
     ``write_index(out, tasks, entries)``: the job's index of every task,
     rewritten now and then (see the module) and once all are done;
@@ -92,7 +95,7 @@ class Job:
     def load(self, task: Task, folder: Path, source: str) -> tuple[dict | None, str | None]:
         raise NotImplementedError
 
-    def compute(self, task: Task, folder: Path) -> dict:
+    def compute(self, task: Task, folder: Path, upcoming: Task | None = None) -> dict:
         raise NotImplementedError
 
     def failed(self, task: Task, message: str) -> dict:
@@ -133,22 +136,22 @@ def stored(job: Job, task: Task, folder: Path, source: str = "cached",
     return entry, None
 
 
-def attempt(job: Job, task: Task, folder: Path) -> dict:
+def attempt(job: Job, task: Task, folder: Path, upcoming: Task | None = None) -> dict:
     """One attempt at ``task`` in a worker: under the scene's claim, another
     job's result (``shared``) if one was published meanwhile, else the job's
-    ``compute``."""
+    ``compute`` (``upcoming``: the task that follows it in its batch)."""
     with store.claim(folder):
         entry, _ = stored(job, task, folder, "shared")
-        return entry if entry is not None else job.compute(task, folder)
+        return entry if entry is not None else job.compute(task, folder, upcoming)
 
 
 def attempt_all(job: Job, batch: list[Task], scenes: Path) -> list[dict]:
     """The tasks of one batch in turn (``attempt``); one that cannot run at all
     (its claim, its folder) is reported failed and the batch goes on."""
     entries = []
-    for t in batch:
+    for t, upcoming in zip(batch, [*batch[1:], None]):
         try:
-            entries.append(attempt(job, t, scenes / t.key))
+            entries.append(attempt(job, t, scenes / t.key, upcoming))
         except Exception as exc:
             entries.append(job.failed(t, f"{type(exc).__name__}: {exc}"))
     return entries
@@ -156,16 +159,19 @@ def attempt_all(job: Job, batch: list[Task], scenes: Path) -> list[dict]:
 
 def batches(todo: list[Task], slots: int) -> list[list[Task]]:
     """``todo`` as the lists of tasks each Dask task runs, costliest first: a
-    task of ``BATCH_S`` or more alone, smaller ones gathered up to ``BATCH_S``,
+    task of ``BATCH_S`` or more alone, smaller ones gathered up to ``BATCH_S``
     and never more than 1/``TASKS_PER_SLOT`` of a slot's share of what is left
     to gather, so that batches shrink towards the end and the slots finish
-    together."""
+    together; but ``BATCH_LEAST`` of them at least, since a worker makes the
+    next scene of its batch ready while an engine runs the one before."""
     todo = sorted(todo, key=lambda t: -t.cost)
     left = sum(t.cost for t in todo)
     share = TASKS_PER_SLOT * max(slots, 1)
     out, current, gathered = [], [], 0.0
     for t in todo:
-        if current and gathered + t.cost > min(BATCH_S, left / share):
+        full = gathered + t.cost > min(BATCH_S, left / share)
+        if current and (t.cost >= BATCH_S or current[0].cost >= BATCH_S
+                        or (full and len(current) >= BATCH_LEAST)):
             out.append(current)
             left -= gathered
             current, gathered = [], 0.0
@@ -256,6 +262,12 @@ def run(job: Job, tasks: list[Task], out: Path, jobs: int | None = None,
                             progress.update(job.ok(entry), job.note(t, entry), t.cost)
                 except BaseException:
                     client.cancel(list(futures), force=True)
+                    # the scenes of unfinished batches that were published meanwhile
+                    for t in todo:
+                        if t.key not in entries:
+                            entry, _ = stored(job, t, scenes / t.key, "computed")
+                            if entry is not None:
+                                entries[t.key] = entry
                     raise
                 finally:
                     job.write_index(out, tasks, entries)     # every scene that finished

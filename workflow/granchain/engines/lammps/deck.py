@@ -47,6 +47,13 @@ def build(plan: Plan, style: Style = TAILORED, lay: Layout | None = None) -> dic
     return files
 
 
+def prepare(plan: Plan, lay: Layout, style: Style = TAILORED) -> None:
+    """The deck's costliest part, its contact table's text, made now and kept
+    for the ``build`` that follows (``table.table_text`` keeps a few)."""
+    if plan.pair == "table" and not _beads(plan):
+        table_text(plan, lay, style)
+
+
 def script(plan: Plan, folder: Path, style: Style = TAILORED, lay: Layout | None = None) -> str:
     """The deck's input script with every file it names under ``folder``, by
     absolute path: what a session runs (the deck written there is ``build``'s)."""

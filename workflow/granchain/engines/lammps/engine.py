@@ -62,12 +62,20 @@ class Running:
                 if self.wall_s is None:
                     self.wall_s = time.perf_counter() - self._t0
 
-    def wait(self, read: bool = True) -> None:
+    def wait(self, read: bool = True, meanwhile=None) -> None:
         """Until LAMMPS has finished, reading (``read``) each segment it has
-        completed; then LAMMPS's own error (a blow-up as StabilityError), or
-        else the first dump that did not read, is raised."""
+        completed, and calling ``meanwhile()`` once (what fails there is the
+        caller's next work's, and left to it); then LAMMPS's own error (a
+        blow-up as StabilityError), or else the first dump that did not read,
+        is raised."""
         session = self.session
         while not session.join(JOIN_S):
+            if meanwhile is not None:
+                work, meanwhile = meanwhile, None
+                try:
+                    work()
+                except Exception:      # the next scene meets it again, and reports it
+                    pass
             if read and self.failure is None:
                 try:
                     self.reader.poll()

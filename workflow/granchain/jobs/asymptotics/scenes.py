@@ -136,7 +136,7 @@ class AsymptoticsJob(tasks.Job):
         rec, why = load_record(folder)
         return (None, why) if rec is None else (_entry(task.key, rec, source), None)
 
-    def compute(self, task, folder):
+    def compute(self, task, folder, upcoming=None):
         t0 = time.perf_counter()
         try:
             return _entry(task.key, compute(task.payload, self.per_decade, folder), "computed")
