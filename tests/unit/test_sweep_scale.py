@@ -21,13 +21,16 @@ def _tasks(costs):
     return [tasks.Task(str(i), f"t{i}", c, None) for i, c in enumerate(costs)]
 
 
-def test_small_scenes_ride_together_and_the_batches_shrink_to_the_end():
+def test_small_scenes_ride_together_and_a_short_job_still_feeds_every_slot():
     got = tasks.batches(_tasks([0.05] * 10000), slots=2)
     assert sorted(t.key for b in got for t in b) == sorted(str(i) for i in range(10000))
     sizes = [sum(t.cost for t in b) for b in got]
-    assert max(sizes) <= tasks.BATCH_S + 1e-9 and len(got[0]) > 30     # ~2 s of work a task
-    assert sizes == sorted(sizes, reverse=True)                      # the end comes in small ones
-    assert len(got[-1]) == 1 and len(got) < 10000 / 20
+    assert max(sizes) <= tasks.BATCH_S + 1e-6 and len(got[0]) > 30     # ~2 s of work a task
+    assert len(got) < 10000 / 30
+    # 16 LAMMPS scenes of 0.37 s on two slots: four tasks of four, two a slot
+    assert [len(b) for b in tasks.batches(_tasks([0.368] * 16), slots=2)] == [4, 4, 4, 4]
+    # and never one scene alone where two small ones could ride together
+    assert [len(b) for b in tasks.batches(_tasks([0.3, 0.3, 0.3]), slots=2)] == [2, 1]
 
 
 def test_a_costly_scene_runs_alone_and_first():

@@ -159,21 +159,20 @@ def attempt_all(job: Job, batch: list[Task], scenes: Path) -> list[dict]:
 
 def batches(todo: list[Task], slots: int) -> list[list[Task]]:
     """``todo`` as the lists of tasks each Dask task runs, costliest first: a
-    task of ``BATCH_S`` or more alone, smaller ones gathered up to ``BATCH_S``
-    and never more than 1/``TASKS_PER_SLOT`` of a slot's share of what is left
-    to gather, so that batches shrink towards the end and the slots finish
-    together; but ``BATCH_LEAST`` of them at least, since a worker makes the
-    next scene of its batch ready while an engine runs the one before."""
+    task of ``BATCH_S`` or more alone, smaller ones gathered up to ``BATCH_S``,
+    or to 1/``TASKS_PER_SLOT`` of a slot's share of a short job's work, so that
+    every slot has tasks to the end (an equal share, within a batch); and
+    ``BATCH_LEAST`` of them at least, since a worker makes the next scene of
+    its batch ready while an engine runs the one before."""
     todo = sorted(todo, key=lambda t: -t.cost)
-    left = sum(t.cost for t in todo)
-    share = TASKS_PER_SLOT * max(slots, 1)
+    limit = min(BATCH_S, sum(t.cost for t in todo) / (TASKS_PER_SLOT * max(slots, 1)))
+    limit *= 1.0 + 1e-9                  # equal costs that add up to it fill a batch
     out, current, gathered = [], [], 0.0
     for t in todo:
-        full = gathered + t.cost > min(BATCH_S, left / share)
+        full = gathered + t.cost > limit
         if current and (t.cost >= BATCH_S or current[0].cost >= BATCH_S
                         or (full and len(current) >= BATCH_LEAST)):
             out.append(current)
-            left -= gathered
             current, gathered = [], 0.0
         current.append(t)
         gathered += t.cost
