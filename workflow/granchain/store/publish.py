@@ -1,7 +1,7 @@
 """Staging, recovery and publishing: a folder under its own name is always whole.
 
-Beside DIR lives only the hidden folder ``.staging`` (``names.WORK``, empty
-between runs), and in it folders named for DIR, each with a lock its process
+Beside DIR lives only the hidden folder ``.staging`` (``names.WORK``, removed
+once empty), and in it folders named for DIR, each with a lock its process
 holds:
 
 - ``DIR.setup-*``: being made (renamed once its lock is held; stale after a minute);
@@ -34,6 +34,7 @@ from .names import BASE, LOCK, MANIFEST, WORK
 from ..errors import InputError
 
 SETUP_STALE_S = 60.0      # a folder still being set up after this long was left by a kill
+RETRIES = 5               # attempts at making a folder in WORK while others may remove it
 PAUSE_AT = "GRANCHAIN_PAUSE_AT"          # test hook: a step of publish() to stop at ...
 PAUSE_MARKER = "GRANCHAIN_PAUSE_MARKER"  # ... after writing this file (then sleep until killed)
 
@@ -105,8 +106,14 @@ def _locked_folder(out: Path, kind: str) -> tuple[Path, int]:
     seen before its lock is held, so recover() cannot take a live one. The lock
     file says who holds it, ``BASE`` which publication of ``out`` it started from."""
     work = work_folder(out)
-    work.mkdir(exist_ok=True)
-    setup = Path(tempfile.mkdtemp(prefix=f"{out.name}.setup-", dir=work))
+    for attempt in range(RETRIES):   # another process may remove WORK once empty (``_tidy``)
+        try:
+            work.mkdir(exist_ok=True)
+            setup = Path(tempfile.mkdtemp(prefix=f"{out.name}.setup-", dir=work))
+            break
+        except (FileNotFoundError, FileExistsError):
+            if attempt == RETRIES - 1:
+                raise
     lock = os.open(setup / LOCK, os.O_CREAT | os.O_RDWR, 0o600)
     try:
         lock_fd(lock, setup / LOCK)
@@ -148,6 +155,14 @@ def staging(out: Path):
         raise
     finally:
         release_fd(lock)
+        _tidy(out)
+
+
+def _tidy(out: Path) -> None:
+    """``WORK`` beside ``out`` removed once it holds nothing, so that a run
+    leaves only its folder (a process that stages meanwhile makes it again)."""
+    with contextlib.suppress(OSError):
+        work_folder(out).rmdir()
 
 
 def _left(out: Path) -> str:
