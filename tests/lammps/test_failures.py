@@ -106,7 +106,7 @@ def _dies_after_first_segment(original):
 
 
 def _truncates_last_dump(original):
-    def wait(self, read=True):
+    def wait(self, read=True, meanwhile=None):
         result = original(self, read)
         last = max(self.folder.glob("probes.*.dump"), key=lambda p: int(p.name.split(".")[1]))
         last.write_bytes(last.read_bytes()[:last.stat().st_size // 3])

@@ -76,5 +76,18 @@ def sweep(out, *, scene=None, set=(), materials=None, jobs: int | None = None,
     return table.read(out)
 
 
-__all__ = ["Scene", "Plan", "plan", "run", "sweep", "RunRecord", "InputError", "EngineError",
+def calibrate(scene, data, fit, out="results/calibration", *, time_offset: bool = True,
+              start: dict | None = None, lammps: bool = True, progress=None) -> dict:
+    """Fit fields of the scene file ``scene`` to the measured traces ``data``
+    (a CSV: time in s, ``force_K`` in N or ``velocity_K`` in m/s), as
+    ``granchain calibrate`` does: ``fit`` is a list of ``"PATH=LO:HI"``
+    (``"young_modulus=100 GPa:300 GPa"``), ``start`` initial values by path
+    (SI). Publishes ``calibration.json``, ``fit.png`` and the best model's run
+    into ``out`` and returns calibration.json's content (docs/calibration.md)."""
+    from .jobs import calibrate as calibration
+    return calibration.calibrate(scene, data, list(fit), out, time_offset=time_offset,
+                                 start=start, lammps=lammps, progress=progress or (lambda m: None))
+
+
+__all__ = ["Scene", "Plan", "plan", "run", "sweep", "calibrate", "RunRecord", "InputError", "EngineError",
            "StabilityError", "__version__"]

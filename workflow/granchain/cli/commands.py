@@ -7,9 +7,10 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from .options import (DEFAULT_OUT, dry_run, flags_in, number_option, out_folder,
+from . import calibration
+from .options import (DEFAULT_OUT, dry_run, published, flags_in, number_option, out_folder,
                       prepared, progress_printer, scene_from_args, sweep_from_args, where, whole)
-from ..errors import EngineError, InputError
+from ..errors import InputError
 from ..model.scene import Scene
 
 
@@ -261,20 +262,6 @@ def _asymptotics(args, out) -> int:
         f"{res['cached']} reused, {len(res['failures'])} failed; {res['wall_s'] / 60:.1f} min)"))
 
 
-def _published(job, out):
-    """Run a job that publishes ``out`` whole at its end: (its result, None), or
-    (None, exit status) after one line on stderr when an engine fails (1) or
-    the user interrupts it (130)."""
-    try:
-        return job(), None
-    except EngineError as exc:
-        print(f"granchain: {flags_in(str(exc))}", file=sys.stderr)
-        return None, 1
-    except KeyboardInterrupt:
-        print(f"granchain: interrupted; {out} is untouched", file=sys.stderr)
-        return None, 130
-
-
 def _bench_options(p):
     p.add_argument("--out", default="results/bench", help="output folder (default results/bench)")
     p.add_argument("--smoke", action="store_true",
@@ -309,7 +296,7 @@ def _bench_prepare(args):
 def _bench(args, out) -> int:
     from ..jobs import bench
     if args.dask:
-        summary, code = _published(lambda: bench.dask_against_pool(
+        summary, code = published(lambda: bench.dask_against_pool(
             out, smoke=args.smoke, repeats=args.repeats, progress=lambda m: print(m, flush=True)),
             out)
         if summary is None:
@@ -317,7 +304,7 @@ def _bench(args, out) -> int:
         print(f"{out / 'summary.json'}: Dask {summary['dask_s']:.1f} s, process pool "
               f"{summary['pool_s']:.1f} s ({summary['dask_over_pool']:.2f})")
         return 0
-    summary, code = _published(lambda: bench.run(
+    summary, code = published(lambda: bench.run(
         out, smoke=args.smoke, repeats=args.repeats, scenes=args.scenes, with_mpi=args.mpi,
         verbose=args.verbose, progress=lambda m: print(m, flush=True)), out)
     if summary is None:
@@ -350,7 +337,7 @@ def _stress_prepare(args):
 
 def _stress(args, out) -> int:
     from ..jobs import stress
-    summary, code = _published(lambda: stress.run(
+    summary, code = published(lambda: stress.run(
         out, smoke=args.smoke, engines=args.engines, drift_steps=args.drift_steps,
         progress=progress_printer(args)), out)
     if summary is None:
@@ -375,7 +362,7 @@ def _precision_prepare(args):
 
 def _precision(args, out) -> int:
     from ..jobs import precision
-    rows, code = _published(lambda: precision.measure(out, quick=args.quick,
+    rows, code = published(lambda: precision.measure(out, quick=args.quick,
                                                       progress=progress_printer(args)), out)
     if rows is None:
         return code
@@ -458,6 +445,12 @@ COMMANDS = {
                          "Map LAMMPS's difference from the reference over chain length and "
                          "impulse (short runs) against the cross-check's rounding floor.",
                          ("quiet",), _precision_options, _precision_prepare, _precision),
+    "calibrate": Command("fit a chain's parameters to measured sensor traces",
+                         "Fit fields of a scene file (moduli, dissipation times, the striker's "
+                         "speed, ...) to measured force or velocity traces with the compiled "
+                         "reference; report values with errors and how far to trust them, the "
+                         "data and model drawn, and the best model rerun in LAMMPS.",
+                         ("quiet",), calibration.options, calibration.prepare, calibration.run),
     "verify": Command("check a stored run or sweep folder against its manifests",
                       "Check every file of a run folder, or of every scene of a sweep folder and "
                       "its index, against its manifest (sizes, sha256) and the files against each "

@@ -14,7 +14,7 @@ import itertools
 import re
 import sys
 
-from ..errors import InputError
+from ..errors import EngineError, InputError
 from ..model.scene import ENGINES, INTEGER_FIELDS, PAIRS, TABLE_SPACINGS, TABLE_STYLES, Scene
 
 DEFAULT_OUT = "granchain-run"
@@ -300,3 +300,17 @@ def whole(name: str, value, lo: int = 1, hi: int | None = None) -> None:
 def out_folder(args, *, replace: bool = False, index: str | None = None):
     from .. import store
     return store.check_writable(args.out, replace=replace, index=index, create=False)
+
+
+def published(job, out):
+    """Run a job that publishes ``out`` whole at its end: (its result, None), or
+    (None, exit status) after one line on stderr when an engine fails (1) or
+    the user interrupts it (130)."""
+    try:
+        return job(), None
+    except EngineError as exc:
+        print(f"granchain: {flags_in(str(exc))}", file=sys.stderr)
+        return None, 1
+    except KeyboardInterrupt:
+        print(f"granchain: interrupted; {out} is untouched", file=sys.stderr)
+        return None, 130

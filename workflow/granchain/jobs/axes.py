@@ -122,14 +122,21 @@ def parse_set(text: str) -> tuple[tuple, list]:
     path, sep, values = str(text).partition("=")
     if not sep or not path.strip() or not values.strip():
         raise InputError("--set", text, "expected PATH=VALUES, e.g. grains[2].diameter=4 mm:8 mm:9")
+    return parse_path("--set", path, text), parse_axis(f"--set {path.strip()}", values, words=True)
+
+
+def parse_path(option: str, path: str, text: str | None = None) -> tuple:
+    """A scene file's field as (name, index or None) steps (``grains[2].diameter``:
+    segments counted from 1); InputError naming ``option`` otherwise."""
     steps = []
-    for part in path.strip().split("."):
+    for part in str(path).strip().split("."):
         m = _STEP.match(part.strip())
         if m is None:
-            raise InputError("--set", text, "a path is fields joined by dots, a list's entry "
-                                            "counted from 1: grains[2].diameter, striker.velocity")
+            raise InputError(option, path if text is None else text,
+                             "a path is fields joined by dots, a list's entry counted from 1: "
+                             "grains[2].diameter, striker.velocity")
         steps.append((m.group(1), None if m.group(2) is None else int(m.group(2))))
-    return tuple(steps), parse_axis(f"--set {path.strip()}", values, words=True)
+    return tuple(steps)
 
 
 def path_text(steps: tuple) -> str:
