@@ -6,28 +6,14 @@ import pytest
 
 from granchain.errors import InputError
 from granchain.jobs import calibrate
-from granchain.jobs.calibrate import data, model
+from granchain.jobs.calibrate import data, example, model
 
-SETUP = """\
-gravity = 0
-
-[[grains]]
-count = 30
-diameter = "8 mm"
-material = "steel"
-dissipation_time = "1 us"
-
-[striker]
-diameter = "8 mm"
-material = "steel"
-velocity = "0.5 m/s"
-"""
 
 
 @pytest.fixture
 def scene(tmp_path):
     path = tmp_path / "setup.toml"
-    path.write_text(SETUP)
+    path.write_text(example.SETUP)
     return path
 
 
