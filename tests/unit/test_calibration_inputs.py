@@ -79,3 +79,14 @@ def test_noise_is_read_off_a_smooth_trace():
     t = np.linspace(0, 1, 4000)
     y = np.exp(-((t - 0.5) / 0.05) ** 2) + 0.01 * rng.standard_normal(len(t))
     assert data.noise_rms(y) == pytest.approx(0.01, rel=0.05)
+
+
+def test_the_command_refuses_on_one_line_before_anything_runs(granchain_cli, scene, tmp_path):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("mine")
+    ran = granchain_cli("calibrate", "--example", mine)           # never over a user's files
+    assert ran.returncode == 2 and "--example" in ran.stderr and len(ran.stderr.splitlines()) == 1
+    ran = granchain_cli("calibrate", "--scene", scene, "--fit", "young_modulus=1 GPa:2 GPa",
+                        "--out", tmp_path / "out")
+    assert ran.returncode == 2 and "--data" in ran.stderr and not (tmp_path / "out").exists()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from .options import progress_printer, published
 
@@ -31,6 +32,12 @@ def prepare(args):
     from ..jobs import calibrate
     from .options import out_folder
     if args.example is not None:
+        from ..jobs.calibrate import example
+        folder = Path(args.example)
+        if folder.exists() and (not folder.is_dir() or
+                                {q.name for q in folder.iterdir()} - set(example.FILES)):
+            raise InputError("example", args.example, "exists and holds other files; choose a "
+                                                      "new or empty folder")
         return None
     for name in ("scene", "data"):
         if getattr(args, name) is None:

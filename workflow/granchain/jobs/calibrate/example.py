@@ -42,6 +42,7 @@ SAMPLES = 2000
 SPAN_S = 450e-6
 SHIFT_S = 20e-6              # the data's trigger, after the striker's contact
 NOISE = 0.01                 # of each trace's peak
+FILES = ("setup.toml", "traces.csv", "truth.json")
 
 
 def synthesize(scene, fits, truth, sensors, time, shift: float, noise: float, seed: int,
