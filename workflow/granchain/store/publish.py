@@ -70,7 +70,12 @@ def work_folder(out: Path) -> Path:
 
 
 def _hidden(out: Path, kind: str) -> list[Path]:
-    return sorted(work_folder(out).glob(f"{glob.escape(out.name)}.{kind}-*"))
+    """The working folders of ``out`` of ``kind``; none if ``WORK`` is gone, even
+    while it is listed (another process removes it once empty: ``_tidy``)."""
+    try:
+        return sorted(work_folder(out).glob(f"{glob.escape(out.name)}.{kind}-*"))
+    except FileNotFoundError:
+        return []
 
 
 def recover(out: Path) -> None:
