@@ -128,13 +128,13 @@ def run(setup: Setup, out, lammps: bool = True, progress=lambda msg: None) -> di
     prof = profile(model, fitted, first) if first is not None else None
     progress("refitting at a tenth of the model's tolerance")
     tight = models.Model(model.path, traces, parameters, time_offset,
-                         tolerance=models.TOLERANCE / 10.0)
+                         tolerance=models.CHECK_TOLERANCE)
     _, _, fitted_tight = fit_model(tight, fitted.values)
     n = len(parameters)
     predicted = model.predict(fitted.values[:n], fitted.values[n] if time_offset else 0.0)
     summary = report.summary(model, problem, fitted, fitted_tight, prof, predicted,
                              engine_runs=model.runs + tight.runs, runs_fit=runs_fit,
-                             seconds_fit=t_fit, engine_share=ENGINE_SHARE)
+                             engine_share=ENGINE_SHARE)
     with store.staging(out) as tmp:
         report.figure(traces, predicted, fitted, problem, tmp / report.FIGURE)
         if lammps:

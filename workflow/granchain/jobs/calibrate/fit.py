@@ -24,6 +24,8 @@ import dataclasses
 
 import numpy as np
 
+from .data import noise_rms
+
 FLAT = 0.1               # a direction known no better than this share of the bounds: flat
 IN_FLAT = 0.3            # a parameter with this much weight in a flat direction is not determined
 DIFF_STEP = 1e-4         # the Jacobian's step, on the [0, 1] scale of the bounds
@@ -57,8 +59,9 @@ class Problem:
             hi.append(model.offset_bounds[1])
             self.names.append("time_offset")
         self.lo, self.hi = np.array(lo, float), np.array(hi, float)
-        self.sigma = {s.name: max(_noise(s.values), 1e-12 * float(np.max(np.abs(s.values))) or 1e-300)
-                      for s in model.traces.sensors}
+        # a noiseless trace (the engine's own) still weighs by its size
+        self.sigma = {s.name: max(noise_rms(s.values), 1e-12 * float(np.max(np.abs(s.values))),
+                                  1e-300) for s in model.traces.sensors}
 
     @property
     def size(self) -> int:
@@ -84,11 +87,6 @@ class Problem:
         got = self.model.predict(x[:n], offset)
         return np.concatenate([(got[s.name] - s.values) / self.sigma[s.name]
                                for s in self.model.traces.sensors])
-
-
-def _noise(values):
-    from .data import noise_rms
-    return noise_rms(values)
 
 
 def solve(problem: Problem, x0: np.ndarray):

@@ -36,7 +36,8 @@ MATERIAL = ("young_modulus", "poisson", "density")
 EVERY_SEGMENT = ("young_modulus", "poisson", "density", "dissipation_time", "diameter")
 OFFSET_SHARE = 0.25      # the trigger offset's bounds: this share of the record's span, each way
 SAMPLES_PER_PERIOD = 64  # the model's sampling: cubic interpolation to the data's times at 1e-6
-TOLERANCE = 1e-3         # the model's error budget (its effect on the fit is checked at a tenth)
+TOLERANCE = 1e-3         # the model's error budget ...
+CHECK_TOLERANCE = TOLERANCE / 10.0   # ... whose effect on the fit a refit at this tolerance shows
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,9 +144,8 @@ class Model:
 
     def step_for(self, values) -> float:
         """The time step (s) a run of the scene at ``values`` takes by its budget."""
-        fixed = {k: v for k, v in self.fixed.items() if k != "timestep"}
-        pl = make_plan(files.load_file(self.path, overrides=fixed,
-                                       edit=lambda doc, label: self.document(values)))
+        pl = make_plan(self.scene(values, {k: v for k, v in self.fixed.items()
+                                           if k != "timestep"}))
         return pl.dt * (pl.statics.units.time if pl.statics.units.system == "si" else 1.0)
 
     def settle(self, values) -> float:
@@ -174,9 +174,10 @@ class Model:
                 doc = axes.apply(doc, steps, p.written(v), self.label)
         return doc
 
-    def scene(self, values, extra: dict | None = None):
-        """The Scene for ``values`` (with the fixed settings once they are made)."""
-        overrides = {**getattr(self, "fixed", {}), **(extra or {})}
+    def scene(self, values, fixed: dict | None = None):
+        """The Scene for ``values`` with the settings ``fixed`` (the model's own
+        once they are made)."""
+        overrides = getattr(self, "fixed", {}) if fixed is None else fixed
         return files.load_file(self.path, overrides=overrides,
                                edit=lambda doc, label: self.document(values))
 

@@ -6,20 +6,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from .model import CHECK_TOLERANCE
+
 JSON = "calibration.json"
 FIGURE = "fit.png"
 BEST = "best"
 
 
-def _names(problem) -> list[str]:
-    return problem.names
-
-
 def summary(model, problem, fitted, tight, profile, predicted, engine_runs: int,
-            runs_fit: int, seconds_fit: float, engine_share: float) -> dict:
+            runs_fit: int, engine_share: float) -> dict:
     """calibration.json's content (see docs/calibration.md)."""
     n = len(model.parameters)
-    names = _names(problem)
+    names = problem.names
     trust = []
     shift = tight.values - fitted.values
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -66,17 +64,12 @@ def summary(model, problem, fitted, tight, profile, predicted, engine_runs: int,
         "flat_directions": fitted.flat, "bounds_active": fitted.active,
         "profile": None if profile is None else {**profile, "parameter": names[profile["parameter"]]},
         "engine": {"tolerance": model.fixed["tolerance"], "timestep_s": model.timestep,
-                   "check_tolerance": tight_tolerance(model), "shift_over_stderr":
+                   "check_tolerance": CHECK_TOLERANCE, "shift_over_stderr":
                    {names[i]: (float(ratio[i]) if np.isfinite(ratio[i]) else None)
                     for i in range(len(names))}, "added_to_errors": counted},
         "engine_runs": engine_runs, "engine_runs_of_the_fit": runs_fit,
         "trust": trust,
     }
-
-
-def tight_tolerance(model) -> float:
-    from .model import TOLERANCE
-    return TOLERANCE / 10.0
 
 
 def figure(traces, predicted, fitted, problem, path) -> None:
