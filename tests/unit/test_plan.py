@@ -36,6 +36,7 @@ OTHER = {
     "depth": ({"grains": 800}, 300),
     "probes": ({}, 12),
     "snapshots": ({}, 8),
+    "trajectory": ({}, 50),
     "table_points": ({}, 5000),
     "table_style": ({}, "linear"),
     "engine": ({}, "reference"),

@@ -5,7 +5,9 @@ All arrays are float64, positive downward, in the run's units (``plan.statics.un
 the displacement is from equilibrium (psi of Eq. 5), the force is what a sensor
 bead reads, the mean of the grain's two contact forces (``contact_forces``),
 where the scene records it.
-Snapshots are (S, N) grain velocities of the whole chain at ``snapshot_time``.
+Snapshots are (S, N) grain velocities and displacements of the whole chain at
+``snapshot_time``; frames, where the scene keeps a trajectory, the same at
+``frame_time``, evenly spaced over the run.
 ``in_units`` converts to SI for a physical scene.
 """
 
@@ -25,6 +27,10 @@ class Trajectory:
     snapshot_time: np.ndarray     # (S,)
     snapshot_velocity: np.ndarray  # (S, N)
     force: np.ndarray | None = None   # (T, P)
+    snapshot_displacement: np.ndarray | None = None   # (S, N)
+    frame_time: np.ndarray | None = None              # (F,)
+    frame_velocity: np.ndarray | None = None          # (F, N)
+    frame_displacement: np.ndarray | None = None      # (F, N)
 
     def __post_init__(self):
         t, p = len(self.time), len(self.grain)
@@ -34,6 +40,15 @@ class Trajectory:
                 raise ValueError(f"{name} has shape {value.shape}, expected {(t, p)}")
         if self.snapshot_velocity.shape[0] != len(self.snapshot_time):
             raise ValueError("snapshot_velocity and snapshot_time disagree in length")
+        if self.snapshot_displacement is not None and \
+                self.snapshot_displacement.shape != self.snapshot_velocity.shape:
+            raise ValueError("snapshot_displacement and snapshot_velocity disagree in shape")
+        if self.frame_time is not None:
+            shape = (len(self.frame_time), self.snapshot_velocity.shape[1])
+            for name in ("frame_velocity", "frame_displacement"):
+                if getattr(self, name).shape != shape:
+                    raise ValueError(f"{name} has shape {getattr(self, name).shape}, "
+                                     f"expected {shape}")
 
     def in_units(self, units) -> "Trajectory":
         """The same trajectory in SI when ``units`` (``model.units.Units``) is a
@@ -45,7 +60,11 @@ class Trajectory:
                           displacement=self.displacement * units.length,
                           snapshot_time=self.snapshot_time * units.time,
                           snapshot_velocity=self.snapshot_velocity * units.velocity,
-                          force=None if self.force is None else self.force * units.force)
+                          force=None if self.force is None else self.force * units.force,
+                          snapshot_displacement=_scaled(self.snapshot_displacement, units.length),
+                          frame_time=_scaled(self.frame_time, units.time),
+                          frame_velocity=_scaled(self.frame_velocity, units.velocity),
+                          frame_displacement=_scaled(self.frame_displacement, units.length))
 
     def probes_npz(self) -> dict:
         """The arrays of ``probes.npz``."""
@@ -56,9 +75,26 @@ class Trajectory:
         return out
 
     def snapshots_npz(self) -> dict:
-        """The arrays of ``snapshots.npz``: ``time`` (S,), ``velocity`` (S, N) of
-        the integrated grains (the striker first, if any)."""
-        return {"time": self.snapshot_time, "velocity": self.snapshot_velocity}
+        """The arrays of ``snapshots.npz``: ``time`` (S,), ``velocity`` and
+        ``displacement`` (S, N) of the integrated grains (the striker first, if any)."""
+        out = {"time": self.snapshot_time, "velocity": self.snapshot_velocity}
+        if self.snapshot_displacement is not None:
+            out["displacement"] = self.snapshot_displacement
+        return out
+
+    def trajectory_npz(self, first_grain: int) -> dict | None:
+        """The arrays of ``trajectory.npz`` (None without frames): ``time`` (F,),
+        ``grain`` (N,) numbers from ``first_grain`` (0: a striker), ``velocity``
+        and ``displacement`` (F, N)."""
+        if self.frame_time is None:
+            return None
+        n = self.frame_velocity.shape[1]
+        return {"time": self.frame_time, "grain": np.arange(first_grain, first_grain + n),
+                "velocity": self.frame_velocity, "displacement": self.frame_displacement}
+
+
+def _scaled(values, scale):
+    return None if values is None else values * scale
 
 
 def contact_forces(plan, start_overlaps, sensors, moved) -> np.ndarray | None:

@@ -162,6 +162,22 @@ class Chain:
                                     0.0 if b is None else b.compliance)
                          for a, b in zip(mats, below)])
 
+    @classmethod
+    def from_record(cls, doc: dict) -> "Chain":
+        """The chain whose ``record()`` is ``doc`` (a run's ``scene.json``)."""
+        def material(m):
+            return Material(**m)
+        striker = doc.get("striker")
+        floor = doc.get("floor", "rigid")
+        return cls(segments=tuple(Segment(int(s["count"]), float(s["diameter_m"]),
+                                          material(s["material"]), float(s.get("taper", 0.0)))
+                                  for s in doc["segments"]),
+                   repeat=int(doc.get("repeat", 1)),
+                   striker=None if striker is None else Striker(
+                       float(striker["diameter_m"]), material(striker["material"]),
+                       float(striker["velocity_m_s"])),
+                   floor=None if floor == "rigid" else material(floor))
+
     def record(self) -> dict:
         d, mats = self.beads()
         return {"segments": [{"count": s.count, "diameter_m": s.diameter, "taper": s.taper,

@@ -338,9 +338,24 @@ def _plan(s: Scene, st: Statics, damping: Damping | None = None) -> Plan:
                         probe_grains=frozen_array(probe_grains, int),
                         segment_ends=segment_ends,
                         snapshot_steps=frozen_array(snapshot_steps, int),
-                        echo_time=travel.echo_time(depth))
+                        echo_time=travel.echo_time(depth),
+                        frame_steps=frozen_array(frame_steps(s.trajectory, steps, sample_every), int))
     return Plan(scene=s, statics=st, bounds=bounds, budget=plan_budget, schedule=schedule,
                 travel=travel)
+
+
+def frame_steps(frames: int, steps: int, every: int) -> np.ndarray:
+    """About ``frames`` steps from 0, a whole number of the probes' sample
+    intervals apart (``every`` steps: recording them stops neither engine
+    anywhere it does not stop already, and LAMMPS dumps every so many steps):
+    of the two strides around ``steps / (frames - 1)``, the one whose count is
+    nearer ``frames`` (fewer where the run has fewer samples); none for 0 frames."""
+    if frames == 0:
+        return np.zeros(0, dtype=int)
+    samples = steps // every
+    strides = {max(1, samples // (frames - 1)), max(1, -(-samples // (frames - 1)))}
+    stride = min(strides, key=lambda k: (abs(samples // k + 1 - frames), k))
+    return np.arange(0, samples + 1, stride, dtype=int) * every
 
 
 def _length(u: Units) -> float:

@@ -73,7 +73,9 @@ class Scene:
     timestep, duration, depth (deepest measured grain): ``None`` lets the plan
     choose. probes: probe grains log-spaced over the fit range (a few more sit
     above it). snapshots: whole-chain velocity snapshots, when the leading peak
-    is at log-spaced depths. table_points / table_style / table_spacing: the
+    is at log-spaced depths. trajectory: frames of the whole chain evenly
+    spaced in time over the run, kept as ``trajectory.npz`` for viewers and
+    animations (0, the default, keeps none). table_points / table_style / table_spacing: the
     LAMMPS table (``None`` chooses the length). pair: ``table`` or ``lepton``
     (the analytic law, no table; slower). engine: ``lammps`` (cross-checked
     against the reference) or ``reference`` alone. tolerance: the error budget,
@@ -115,6 +117,7 @@ class Scene:
     depth: int | None = None
     probes: int = 24
     snapshots: int = 32
+    trajectory: int = 0
     table_points: int | None = None
     table_style: str = "spline"
     engine: str = "lammps"
@@ -164,6 +167,10 @@ class Scene:
         _finite("snapshots", self.snapshots, nonnegative=True, integer=True)
         if self.snapshots > MAX_SAMPLED:
             raise InputError("snapshots", self.snapshots, f"expected at most {MAX_SAMPLED}")
+        _finite("trajectory", self.trajectory, nonnegative=True, integer=True)
+        if self.trajectory == 1 or self.trajectory > MAX_SAMPLED:
+            raise InputError("trajectory", self.trajectory,
+                             f"expected 0 (none) or 2 to {MAX_SAMPLED} frames")
         if self.crosscheck_tolerance is not None:
             _finite("crosscheck_tolerance", self.crosscheck_tolerance, positive=True)
         _choice("engine", self.engine, ENGINES)
@@ -221,7 +228,7 @@ class Scene:
         out = {}
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
-            if f.name in OPTIONAL_FIELDS and value is None:
+            if f.name in OPTIONAL_FIELDS and value == OPTIONAL_FIELDS[f.name]:
                 continue          # absent where not given: the records of earlier runs hold
             if f.name == "chain":
                 value = None if value is None else value.record()
@@ -231,5 +238,16 @@ class Scene:
         return out
 
 
-OPTIONAL_FIELDS = ("dissipation_time", "restitution")   # recorded only when given
+def from_inputs(inputs: dict) -> Scene:
+    """The scene whose ``inputs()`` are ``inputs`` (a run's ``scene.json``
+    ``inputs``, or its record's ``scene`` without ``derived``)."""
+    fields = {k: v for k, v in inputs.items() if k in Scene.__dataclass_fields__}
+    if fields.get("chain") is not None:
+        fields["chain"] = Chain.from_record(fields["chain"])
+        fields["grains"] = None           # the chain counts its beads
+    return Scene(**fields)
+
+
+# recorded only when not these values (as the records of earlier runs hold them)
+OPTIONAL_FIELDS = {"dissipation_time": None, "restitution": None, "trajectory": 0}
 INTEGER_FIELDS = tuple(f.name for f in dataclasses.fields(Scene) if f.type in ("int", "int | None"))

@@ -161,7 +161,9 @@ class Schedule(_Value):
     1-based from the top. segment_ends: last step of each run segment (on
     sample boundaries), so finished segments' dumps are read while LAMMPS
     computes the next. snapshot_steps: when the leading peak is at log-spaced
-    depths. echo_time: when the floor's echo reaches the measured depth.
+    depths. frame_steps: the trajectory's frames, evenly spaced on the probes'
+    sample steps from step 0 (none unless the scene asks). echo_time: when the
+    floor's echo reaches the measured depth.
     """
 
     auto_depth: int
@@ -173,6 +175,7 @@ class Schedule(_Value):
     segment_ends: tuple
     snapshot_steps: np.ndarray
     echo_time: float
+    frame_steps: np.ndarray = dataclasses.field(default_factory=lambda: frozen_array([], int))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -189,6 +192,7 @@ class Plan(_Value):
 
     @property
     def grains(self) -> int:
+        """How many grains are integrated (``statics.grains``)."""
         return self.statics.grains
 
     @property

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from . import imports
-from .names import PROBE_DUMP, SNAPSHOT_DUMP
+from .names import FRAME_DUMP, PROBE_DUMP, SNAPSHOT_DUMP
 from .script import segment_snapshots
 from ..guard import suggested_timestep
 from ..trajectory import Trajectory, contact_forces
@@ -27,6 +27,7 @@ from ...model.layout import layout, sensor_atoms
 
 VELOCITY = "vz"
 DISPLACEMENT = "c_disp[3]"
+WHOLE_DISPLACEMENT = "c_whole[3]"     # the snapshots' and frames' (``script.whole_chain_lines``)
 ID = "id"
 
 
@@ -135,17 +136,32 @@ def read_probe_segment(folder: Path, plan, k: int):
     return steps, velocity[:, probes], moved[:, probes], moved
 
 
-def read_snapshot_segment(folder: Path, plan, k: int):
-    """Segment k's snapshots: (steps, velocity (S, N)); empty where it has none."""
-    want = segment_snapshots(plan)[k]
-    if not want:
-        return np.zeros(0, dtype=np.int64), np.zeros((0, plan.grains))
-    steps, cols = read_columns(Path(folder) / SNAPSHOT_DUMP.format(k=k), [VELOCITY],
+def _whole_chain(path: Path, plan, want: list[int]):
+    """A dump of the whole chain at the steps ``want``: (steps, velocity (S, N),
+    displacement (S, N)) in the run's units."""
+    steps, cols = read_columns(path, [VELOCITY, WHOLE_DISPLACEMENT],
                                np.arange(1, plan.grains + 1), plan)
     if list(steps) != want:
-        raise EngineError(f"dump {SNAPSHOT_DUMP.format(k=k)} holds {_span(steps)}, expected "
+        raise EngineError(f"dump {path.name} holds {_span(steps)}, expected "
                           f"{_span(want)}; it is truncated or the run is incomplete")
-    return steps, cols[VELOCITY] * _scales(plan)[0]
+    v, length = _scales(plan)
+    return steps, cols[VELOCITY] * v, cols[WHOLE_DISPLACEMENT] * length
+
+
+def read_snapshot_segment(folder: Path, plan, k: int):
+    """Segment k's snapshots: (steps, velocity (S, N), displacement (S, N));
+    empty where it has none."""
+    want = segment_snapshots(plan)[k]
+    if not want:
+        return np.zeros(0, dtype=np.int64), np.zeros((0, plan.grains)), np.zeros((0, plan.grains))
+    return _whole_chain(Path(folder) / SNAPSHOT_DUMP.format(k=k), plan, want)
+
+
+def read_frames(folder: Path, plan):
+    """The trajectory's frames (``script.frame_lines``): (steps, velocity (F, N),
+    displacement (F, N)); None where the scene keeps none."""
+    want = [int(x) for x in plan.schedule.frame_steps]
+    return _whole_chain(Path(folder) / FRAME_DUMP, plan, want) if want else None
 
 
 def join(parts) -> tuple:
@@ -164,21 +180,26 @@ def read_snapshots(folder: Path, plan):
                 for k in range(len(plan.schedule.segment_ends)))
 
 
-def trajectory(plan, probes, snapshots) -> Trajectory:
-    """A Trajectory from what read_probes and read_snapshots return."""
+def trajectory(plan, probes, snapshots, frames=None) -> Trajectory:
+    """A Trajectory from what read_probes, read_snapshots and read_frames return."""
     steps, velocity, displacement, moved = probes
-    snap_steps, snap_v = snapshots
+    snap_steps, snap_v, snap_u = snapshots
     start = layout(plan).start_overlaps
     force = contact_forces(plan, start, sensor_atoms(plan) - 1, moved)
+    extra = {} if frames is None else {
+        "frame_time": np.asarray(frames[0], dtype=float) * plan.dt,
+        "frame_velocity": frames[1], "frame_displacement": frames[2]}
     return Trajectory(time=steps * plan.dt, grain=plan.schedule.probe_grains.copy(),
                       velocity=velocity, displacement=displacement,
                       snapshot_time=np.asarray(snap_steps, dtype=float) * plan.dt,
-                      snapshot_velocity=snap_v, force=force)
+                      snapshot_velocity=snap_v, force=force, snapshot_displacement=snap_u,
+                      **extra)
 
 
 def read_run(folder: Path, plan) -> Trajectory:
-    """The run's probe series and snapshots as a Trajectory."""
-    return trajectory(plan, read_probes(folder, plan), read_snapshots(folder, plan))
+    """The run's probe series, snapshots and frames as a Trajectory."""
+    return trajectory(plan, read_probes(folder, plan), read_snapshots(folder, plan),
+                      read_frames(folder, plan))
 
 
 class SegmentReader:
@@ -208,4 +229,5 @@ class SegmentReader:
         """Read the rest (LAMMPS has finished) and join the segments."""
         while len(self.probes) < self.count:
             self._read_next()
-        return trajectory(self.plan, join(self.probes), join(self.snapshots))
+        return trajectory(self.plan, join(self.probes), join(self.snapshots),
+                          read_frames(self.folder, self.plan))

@@ -31,7 +31,7 @@ import numpy as np
 from pathlib import Path
 
 from .names import DATA, INPUT
-from .script import runs, schedule_files, segment_lines, window_setup
+from .script import runs, schedule_files, segment_lines, whole_chain_lines, window_setup
 from .text import filename, fmt
 from ...model.chain import hertz_eta, sphere_mass
 from .damping import DAMPING_MODEL, damping_coefficient
@@ -177,6 +177,7 @@ def input_text(plan, lay, folder: Path | None = None) -> str:
         f"fix             floor chain wall/gran granular {wall_model} zplane NULL {fmt(wall)}",
         *pressed,
         "compute         disp sensors displace/atom",
+        *whole_chain_lines(plan),
         f"velocity        top set 0.0 0.0 {fmt(st.velocity * u.velocity)} units box",
         "",
         f"timestep        {fmt(plan.dt * u.time)}",

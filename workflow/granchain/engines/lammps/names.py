@@ -12,5 +12,6 @@ TABLE_KEYWORD = "CONTACT"
 SCHEDULE = "snapshots.{k}.{j}.steps"    # run j of segment k
 PROBE_DUMP = "probes.{k}.dump"
 SNAPSHOT_DUMP = "snapshots.{k}.dump"
+FRAME_DUMP = "frames.dump"              # the trajectory's frames, where the scene keeps them
 FULL_DUMP = "chain.dump"
 LOG = "log.lammps"

@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from .damping import DAMPING_MODEL, damping_coefficient
-from .names import DATA, PROBE_DUMP, SCHEDULE, SNAPSHOT_DUMP, TABLE, TABLE_KEYWORD, FULL_DUMP
+from .names import (DATA, FRAME_DUMP, FULL_DUMP, PROBE_DUMP, SCHEDULE, SNAPSHOT_DUMP, TABLE,
+                    TABLE_KEYWORD)
 from .style import TAILORED, Style
 from .table import table_keyword, table_span
 from .text import filename, fmt
@@ -136,7 +137,10 @@ def segment_lines(plan: Plan, segment: list[Run], folder: Path | None = None) ->
     segment's one snapshot file)."""
     first = segment[0]
     k, start, end = first.k, first.start, segment[-1].end
+    frames = plan.schedule.frame_steps
+    last = k == len(plan.schedule.segment_ends) - 1
     lines = [
+        *(frame_lines(plan, folder) if k == 0 and len(frames) else []),
         f"# segment {k}: steps {start} to {end}",
         f"dump            probes sensors custom {plan.budget.sample_every} {filename(PROBE_DUMP.format(k=k), folder)} "
         "id x y z vz c_disp[3]",
@@ -151,7 +155,8 @@ def segment_lines(plan: Plan, segment: list[Run], folder: Path | None = None) ->
             lines += [
                 f"variable        snapfile file {filename(r.schedule, folder)}",
                 "variable        snapstep equal next(snapfile)",
-                f"dump            snapshots chain custom 1 {filename(SNAPSHOT_DUMP.format(k=k), folder)} id x y z vz",
+                f"dump            snapshots chain custom 1 {filename(SNAPSHOT_DUMP.format(k=k), folder)} "
+                "id x y z vz c_whole[3]",
                 "dump_modify     snapshots sort id format float %.17g every v_snapstep first no"
                 + (" append yes" if written else ""),
             ]
@@ -160,7 +165,28 @@ def segment_lines(plan: Plan, segment: list[Run], folder: Path | None = None) ->
             lines += ["undump          snapshots", "variable        snapfile delete"]
             written = True
     lines.append("undump          probes")
+    if last and len(frames):
+        lines.append("undump          frames")
     return lines + [""]
+
+
+def whole_chain_lines(plan: Plan) -> list[str]:
+    """The displacement of every grain from its start, for the snapshots and
+    the trajectory's frames (none where the scene takes neither)."""
+    if not (len(plan.schedule.snapshot_steps) or len(plan.schedule.frame_steps)):
+        return []
+    return ["compute         whole chain displace/atom"]
+
+
+def frame_lines(plan: Plan, folder: Path | None) -> list[str]:
+    """The trajectory's frames: the whole chain every ``stride`` steps from step
+    0 (``model.plan.frame_steps``: evenly spaced on the probes' sample steps,
+    read back to exactly those), in one dump over the whole run."""
+    steps = plan.schedule.frame_steps
+    stride = int(steps[1] - steps[0]) if len(steps) > 1 else plan.steps + 1
+    return [f"dump            frames chain custom {stride} {filename(FRAME_DUMP, folder)} "
+            "id x y z vz c_whole[3]",
+            "dump_modify     frames sort id format float %.17g"]
 
 
 def _pair_lines(plan: Plan, lay: Layout, style: Style, folder: Path | None) -> list[str]:
@@ -295,6 +321,7 @@ def setup_text(plan: Plan, lay: Layout, style: Style = TAILORED, windowed: bool 
         gravity,
         *pressed,
         "compute         disp sensors displace/atom",
+        *whole_chain_lines(plan),
         f"velocity        top set 0.0 0.0 {fmt(st.velocity)} units box",
         "",
         f"timestep        {fmt(plan.dt)}",

@@ -193,6 +193,14 @@ class _Recorder:
         self.moved[0] = 0.0
         self.snap_steps = [int(x) for x in plan.schedule.snapshot_steps if x <= steps]
         self.snaps = np.empty((len(self.snap_steps), plan.grains))
+        self.snap_disp = np.empty_like(self.snaps)
+        self.frame_steps = [int(x) for x in plan.schedule.frame_steps if x <= steps]
+        self.frames = np.empty((len(self.frame_steps), 2, plan.grains))
+        self.start = psi0.copy()
+        self.f = 0
+        if self.frame_steps and self.frame_steps[0] == 0:     # the first frame: the start
+            self.frames[0, 0], self.frames[0, 1] = v0, 0.0
+            self.f = 1
         self.psi0 = psi0[self.probes].copy()
         self.vel[0], self.disp[0] = v0[self.probes], 0.0
         self.k, self.s = 1, 0
@@ -210,7 +218,11 @@ class _Recorder:
             self.k += 1
         if self.s < len(self.snap_steps) and step == self.snap_steps[self.s]:
             self.snaps[self.s] = v
+            self.snap_disp[self.s] = psi - self.start
             self.s += 1
+        if self.f < len(self.frame_steps) and step == self.frame_steps[self.f]:
+            self.frames[self.f] = v, psi - self.start
+            self.f += 1
         if step == self.steps:
             self.final = (psi.copy(), v.copy())
 
@@ -222,7 +234,16 @@ class _Recorder:
                           displacement=self.disp,
                           snapshot_time=np.array(self.snap_steps, dtype=float) * dt,
                           snapshot_velocity=self.snaps,
-                          force=contact_forces(self.plan, start, self.sensors, self.moved))
+                          force=contact_forces(self.plan, start, self.sensors, self.moved),
+                          snapshot_displacement=self.snap_disp,
+                          **self._frames(dt))
+
+    def _frames(self, dt) -> dict:
+        if not len(self.plan.schedule.frame_steps):
+            return {}
+        return {"frame_time": np.array(self.frame_steps, dtype=float) * dt,
+                "frame_velocity": self.frames[:, 0].copy(),
+                "frame_displacement": self.frames[:, 1].copy()}
 
 
 def run_batch(plans, steps=None, scheme: str = "verlet", window: bool | list = False,
