@@ -243,3 +243,18 @@ def test_a_folder_without_a_manifest_is_not_intact(tmp_path):
     assert store.check_manifest(out) is None and not store.intact(out)
     found, _ = verify.verify(out)
     assert len(found) == 1 and "no manifest" in found[0] and "damage unknown" in found[0]
+
+
+def test_published_files_and_folders_have_ordinary_modes(tmp_path):
+    """tempfile makes owner-only files and folders; what granchain publishes
+    gets the mode open() and mkdir() would give (0o666 / 0o777 less the umask)."""
+    from granchain.store import fs
+    umask = fs._umask()
+    out = tmp_path / "run"
+    with store.staging(out) as tmp:
+        (tmp / "a.txt").write_text("a")
+        store.write_atomic(tmp / "b.txt", "b")
+        store.publish(tmp, out)
+    assert (out.stat().st_mode & 0o777) == 0o777 & ~umask
+    for name in ("a.txt", "b.txt", store.MANIFEST):
+        assert ((out / name).stat().st_mode & 0o777) == 0o666 & ~umask, name

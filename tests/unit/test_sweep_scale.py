@@ -83,5 +83,5 @@ def test_verify_reads_a_stopped_sweeps_journal_and_finds_a_damaged_line(tmp_path
     path = tmp_path / "sweep.journal"
     path.write_text('{"key":"a","status":"ok"}\n{"key":"b",\n{"key":"c","status":"ok"}\n{"key":"d"')
     found = []
-    assert sorted(verify._journal(path, found)) == ["a", "c"]
+    assert sorted(verify.runs._journal(path, found)) == ["a", "c"]
     assert found == ["sweep.journal: line 2 does not read"]      # the cut last line is no damage

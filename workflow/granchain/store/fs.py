@@ -17,6 +17,26 @@ from .names import LOCK, MARKER
 from ..errors import InputError
 
 
+def _umask() -> int:
+    """The process's umask, read without changing it (``os.umask`` would set it,
+    process-wide, for a moment); 0o022 where the kernel does not say."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0o022
+
+
+def ordinary_mode(path, folder: bool = False) -> None:
+    """Give a file or folder made by ``tempfile`` (owner only) the mode an
+    ordinary ``open`` or ``mkdir`` would: 0o666 or 0o777 less the umask, so
+    that a published run is as readable as any other file its user writes."""
+    os.chmod(path, (0o777 if folder else 0o666) & ~_umask())
+
+
 def staged(folder: Path) -> bool:
     """A staging folder, locked by the process that builds it: what is written
     in it is made durable once, when it is sealed (``manifest.seal``)."""
@@ -37,6 +57,7 @@ def new_file(path: Path, suffix: str = ".tmp", sync: bool | None = None):
     fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
     os.close(fd)
     tmp = Path(name)
+    ordinary_mode(tmp)
     try:
         yield tmp
         if sync:

@@ -67,6 +67,15 @@ def check_manifest(folder: Path) -> list[str] | None:
         entries = {str(k): (int(v["size"]), str(v["sha256"])) for k, v in files.items()}
     except (ValueError, KeyError, TypeError, AttributeError):
         return [f"{MANIFEST}: altered (not a manifest)"]
+    found = compare(folder, entries, "the manifest")
+    found += [f"{name}: not in the manifest" for name in listed(folder) if name not in entries]
+    return found
+
+
+def compare(folder: Path, entries: dict, source: str) -> list[str]:
+    """Each file of ``entries`` (relative path -> (size, sha256)) that is missing
+    from ``folder``, cannot be read or is altered, one line each; ``source``
+    names what lists them (``the manifest``)."""
     found = []
     for name, (size, sha) in sorted(entries.items()):
         path = folder / name
@@ -79,10 +88,9 @@ def check_manifest(folder: Path) -> list[str] | None:
             found.append(f"{name}: cannot be read ({exc.strerror})")
             continue
         if now["size"] != size:
-            found.append(f"{name}: altered ({now['size']} bytes, the manifest says {size})")
+            found.append(f"{name}: altered ({now['size']} bytes, {source} says {size})")
         elif now["sha256"] != sha:
-            found.append(f"{name}: altered (its sha256 differs from the manifest's)")
-    found += [f"{name}: not in the manifest" for name in listed(folder) if name not in entries]
+            found.append(f"{name}: altered (its sha256 differs from {source}'s)")
     return found
 
 

@@ -27,7 +27,7 @@ import time
 from pathlib import Path
 
 from . import renames
-from .fs import StoreError, failure, fsync_dir, replaceable
+from .fs import StoreError, failure, fsync_dir, ordinary_mode, replaceable
 from .locks import is_free, lock_fd, release_fd
 from .manifest import seal
 from .names import BASE, LOCK, MANIFEST, WORK
@@ -115,6 +115,7 @@ def _locked_folder(out: Path, kind: str) -> tuple[Path, int]:
         try:
             work.mkdir(exist_ok=True)
             setup = Path(tempfile.mkdtemp(prefix=f"{out.name}.setup-", dir=work))
+            ordinary_mode(setup, folder=True)
             break
         except (FileNotFoundError, FileExistsError):
             if attempt == RETRIES - 1:

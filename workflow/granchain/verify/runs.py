@@ -1,4 +1,4 @@
-"""``granchain verify DIR``: is a stored run, or a whole sweep folder, intact?
+"""Run and sweep folders: their manifests, and their files against each other.
 
 A run folder is checked against its manifest (every file's size and sha256,
 ``store.check_manifest``), then across its files, where the files must agree
@@ -33,9 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-from . import record, store
-from .analysis import fits, series
-from .errors import InputError
+from .. import record, store
+from ..analysis import fits, series
 
 # fit.json against a refit of peaks.csv: peaks.csv keeps every float to its last
 # bit (repr), so the refit repeats the same arithmetic; the margin only absorbs
@@ -46,12 +45,13 @@ FILES = record.RUN_FILES
 MEASURED = tuple(FILES[k] for k in record.MEASURED)
 ALWAYS = (FILES["scene"], FILES["record"])
 SCENES = "scenes"          # jobs.tasks.SCENES
+STUDY_INDEX = "index.json"   # jobs.asymptotics.INDEX
 
 
 def _index_names() -> tuple[str, str, str]:
     """A sweep folder's index files, ``sweep.json``, ``sweep.csv`` and
     ``sweep.journal`` (``jobs.sweep``)."""
-    from .jobs.sweep import INDEX_CSV, INDEX_JSON, JOURNAL
+    from ..jobs.sweep import INDEX_CSV, INDEX_JSON, JOURNAL
     return INDEX_JSON, INDEX_CSV, JOURNAL
 
 
@@ -261,29 +261,3 @@ def check_sweep(folder: Path) -> tuple[list[str], int]:
                 found.append(f"{index_json}: scene {run.name}'s {q} exponent is not "
                              f"its record's")
     return found, len(present)
-
-
-def kind(folder: Path) -> str:
-    """``sweep`` or ``run``; InputError for anything else."""
-    folder = Path(folder)
-    if not folder.exists():
-        raise InputError("DIR", str(folder), "no such folder")
-    if not folder.is_dir():
-        raise InputError("DIR", str(folder), "expected a run or sweep folder, and this is a file")
-    if (folder / _index_names()[0]).exists() or (folder / SCENES).is_dir():
-        return "sweep"
-    if any((folder / n).exists() for n in (store.MANIFEST, store.MARKER, FILES["scene"], FILES["record"])):
-        return "run"
-    raise InputError("DIR", str(folder), "is neither a run folder (manifest.json, scene.json) "
-                                         "nor a sweep folder (sweep.json, scenes/)")
-
-
-def verify(folder) -> tuple[list[str], int]:
-    """Every finding in the run or sweep folder ``folder`` (each line starting
-    with the path of the file it is about), and how many run folders were checked."""
-    folder = Path(folder).expanduser()
-    if kind(folder) == "sweep":
-        found, count = check_sweep(folder)
-    else:
-        found, count = check_run(folder), 1
-    return [f"{folder / line}" for line in found], count
