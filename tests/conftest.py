@@ -4,7 +4,9 @@ A test's tier is its folder, and each folder gives its tests the registered
 marker of its name (pyproject.toml) and no other: ``tests/unit`` needs no
 LAMMPS (``pytest -m unit`` is a loop of seconds), ``tests/lammps`` runs the
 real engine on small chains and whole commands in real processes,
-``tests/slow`` holds the full-size validations and whole-job smoke runs.
+``tests/slow`` holds the full-size validations and whole-job smoke runs,
+``tests/docs`` builds the documentation (Sphinx, warnings as errors) and checks
+the package's metadata (CITATION.cff, the licence).
 ``tests/support`` holds what tests of several tiers share (generated scenes,
 closed forms, a run that keeps what the cross-check compared), imported by
 module name (``pythonpath`` in pyproject.toml). ``pytest -m "not slow"`` is the quick loop; plain ``pytest`` runs everything,
@@ -32,7 +34,7 @@ settings.register_profile("explore", parent=settings.get_profile("granchain"),
                           derandomize=False)
 settings.load_profile("granchain")
 
-TIERS = ("unit", "lammps", "slow")
+TIERS = ("unit", "lammps", "slow", "docs")
 HERE = Path(__file__).parent
 
 
@@ -45,8 +47,8 @@ def pytest_collection_modifyitems(items):
     for item in items:
         tier = Path(item.fspath).relative_to(HERE).parts[0]
         if tier not in TIERS:
-            raise pytest.UsageError(f"{item.nodeid}: a test lives in tests/unit, tests/lammps "
-                                    "or tests/slow, the folder of its tier")
+            raise pytest.UsageError(f"{item.nodeid}: a test lives in tests/unit, tests/lammps, "
+                                    "tests/slow or tests/docs, the folder of its tier")
         item.add_marker(getattr(pytest.mark, tier))
         if _shares_a_module_fixture(item):
             # pytest-xdist (--dist loadgroup, pyproject.toml) keeps the tests of a module

@@ -8,7 +8,16 @@ import sys
 from .commands import COMMANDS
 from .options import Parser, jobs_parent, quiet_parent, refusal, scene_parent
 from ..errors import InputError
-from ..version import __version__
+
+
+class _Version(argparse.Action):
+    """``--version``: ``record.about()``, asked only when the option is given
+    (it asks git for the commit and imports the lammps module)."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from ..record import about
+        print(about())
+        parser.exit()
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -16,7 +25,9 @@ def build_parser() -> argparse.ArgumentParser:
                "quiet": quiet_parent(), "jobs": jobs_parent()}
     parser = Parser(prog="granchain", description="Waves in granular chains in LAMMPS, "
                      "cross-checked against an in-house integrator (Phys. Rev. E 63, 061310).")
-    parser.add_argument("--version", action="version", version=f"granchain {__version__}")
+    parser.add_argument("--version", action=_Version, nargs=0,
+                        help="print granchain's version and commit, those of LAMMPS, Python, "
+                             "NumPy and MDAnalysis, and what to cite; then exit")
     sub = parser.add_subparsers(dest="command", parser_class=Parser)
     for name, cmd in COMMANDS.items():
         p = sub.add_parser(name, help=cmd.help, description=cmd.description,
