@@ -29,7 +29,7 @@ from .version import __version__
 
 
 def run(scene: Scene, out="granchain-run", progress=None,
-        accept_precision: float | None = None) -> RunRecord:
+        accept_precision: float | None = None, animate: bool = False) -> RunRecord:
     """Run ``scene`` end to end into the folder ``out`` and return its record
     (``status``, exponents, cross-check, timings, and the probe arrays in
     ``probes``). A failed run is a record too (its status says how it failed);
@@ -37,10 +37,58 @@ def run(scene: Scene, out="granchain-run", progress=None,
     run whose cross-check could not resolve its tolerance (LAMMPS's rounding
     on a long chain or under a weak impulse), unless ``accept_precision`` is at
     least the precision predicted: the run then reports its cross-check as
-    ``unresolved``. ``progress``: a callable taking one line of text, or None."""
+    ``unresolved``. ``progress``: a callable taking one line of text, or None.
+    ``animate`` writes ``animation.gif`` too; ``Scene(trajectory=F)`` keeps F
+    frames of the whole chain (``trajectory.npz``) for it and for viewers."""
     from .jobs import run as one_run
     return one_run.run(one_run.prepare(scene, accept_precision), out,
-                       progress=progress or (lambda msg: None))
+                       progress=progress or (lambda msg: None), animate=animate)
+
+
+def scene_file(path, **overrides) -> Scene:
+    """The Scene a TOML scene file describes (docs/scene-files.md), checked field
+    by field, as ``granchain run --scene`` reads it; ``overrides``: fields by name
+    as the command line's options take them (``engine="reference"``)."""
+    from .inputs import load_file
+    return load_file(path, overrides=overrides)
+
+
+def load(folder) -> RunRecord:
+    """The record of the run stored in ``folder``, its probe arrays in ``probes``."""
+    return RunRecord.load(folder)
+
+
+def frames(folder, source: str = "auto"):
+    """The whole-chain frames of the run in ``folder`` (``views.frames.Frames``:
+    ``time``, ``grain``, ``velocity``, ``displacement``, rest ``position``,
+    ``units``): its trajectory where it kept one, else its snapshots."""
+    from .views import frames as _frames
+    return _frames.load(folder, source)
+
+
+def space_time(folder, ax=None, source: str = "auto"):
+    """The run's space-time map (velocity over depth and time, theory's front
+    over it) on ``ax`` (a new matplotlib Figure's when None); returns the Axes.
+    ``source``: ``trajectory`` or ``probes`` (default: the trajectory where kept)."""
+    from .views import spacetime
+    return spacetime.from_folder(folder, ax, source)
+
+
+def animate(folder, out, quantity: str = "velocity", fps: float = 10, size=(800, 450),
+            source: str = "auto"):
+    """The run's animation (``.gif``, or ``.mp4`` where ffmpeg is found) into
+    ``out``: each frame the grains' ``quantity`` (velocity or displacement)
+    over depth, with the time and the leading front; returns its path."""
+    from .views import animation
+    return animation.animate(folder, out, quantity, fps, size, source)
+
+
+def export(folder, out, format: str, source: str = "auto"):
+    """The run's frames as a file viewers open: ``format`` ``extxyz`` (OVITO,
+    ASE, MDAnalysis), ``lammps-dump`` (OVITO, VMD) or ``netcdf`` (xarray);
+    returns its path."""
+    from .views import export as _export
+    return _export.export(folder, out, format, source)
 
 
 def sweep(out, *, scene=None, set=(), materials=None, jobs: int | None = None,
@@ -89,5 +137,6 @@ def calibrate(scene, data, fit, out="results/calibration", *, time_offset: bool 
                                  start=start, lammps=lammps, progress=progress or (lambda m: None))
 
 
-__all__ = ["Scene", "Plan", "plan", "run", "sweep", "calibrate", "RunRecord", "InputError", "EngineError",
-           "StabilityError", "__version__"]
+__all__ = ["Scene", "Plan", "plan", "scene_file", "run", "sweep", "calibrate", "load", "frames", "space_time",
+           "animate", "export", "RunRecord", "InputError", "EngineError", "StabilityError",
+           "__version__"]

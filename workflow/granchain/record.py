@@ -36,15 +36,16 @@ import numpy as np
 
 from . import store
 from .model.dissipation import lammps_coeff_restitution
-from .engines.lammps import names as _names
+from .engines.lammps import imports as _imports, names as _names
 from .model import layout as _layout
 from .version import __version__
 
+#: a run's status (the module says what each means)
 STATUSES = ("ok", "crosscheck_failed", "unstable", "engine_error")
-# a cross-check's own status: ``passed`` (within the tolerance, which the floor
-# resolves), ``failed``, ``unresolved`` (within tolerance plus floor, but the
-# floor exceeds the tolerance at the weakest reached probe, so the check
-# vouches only for its ``resolution``), ``not run`` (the reference alone)
+#: a cross-check's own status: ``passed`` (within the tolerance, which the floor
+#: resolves), ``failed``, ``unresolved`` (within tolerance plus floor, but the
+#: floor exceeds the tolerance at the weakest reached probe, so the check
+#: vouches only for its ``resolution``), ``not run`` (the reference alone)
 CROSSCHECK_STATUSES = ("passed", "failed", "unresolved", "not run")
 FILE = "record.json"
 SCENE = "scene.json"
@@ -56,9 +57,21 @@ RUN_FILES = {
     "snapshots_png": "snapshots.png", "peaks_png": "peaks.png", "deck": _names.INPUT,
     "record": FILE, "manifest": store.MANIFEST,
     "energy": "energy.csv", "energy_png": "energy.png",     # a dissipative run's
+    "trajectory": "trajectory.npz",                         # where the scene keeps one
+    "spacetime_png": "spacetime.png", "animation": "animation.gif",
 }
 MEASURED = ("probes", "snapshots", "peaks", "fit", "crosscheck")
 DISSIPATIVE_FILES = ("energy", "energy_png")     # written by a dissipative run only
+#: what to cite for a run (``record.json`` ``cite``, ``granchain --version``): the
+#: software as CITATION.cff says, and the paper whose simulations it reproduces
+CITE = {
+    "software": "granchain", "license": "MIT", "citation_file": "CITATION.cff",
+    "reproduces": {"authors": ["Jongbae Hong", "Aiguo Xu"],
+                   "title": "Effects of gravity and nonlinearity on the waves in the granular chain",
+                   "journal": "Phys. Rev. E", "volume": 63, "issue": 6, "article": "061310",
+                   "year": 2001, "doi": "10.1103/PhysRevE.63.061310"},
+}
+PAPER = "Phys. Rev. E 63, 061310 (2001)"     # the paper, as ``granchain --version`` names it
 
 
 @dataclasses.dataclass(frozen=True)
@@ -113,6 +126,7 @@ class RunRecord:
 
     @property
     def ok(self) -> bool:
+        """The status is ``ok``."""
         return self.status == "ok"
 
     @property
@@ -131,8 +145,11 @@ class RunRecord:
         return out
 
     def to_json(self) -> dict:
+        """``record.json``: ``summary``'s keys, ``out``, and last ``cite`` (``CITE``
+        with granchain's version)."""
         return {"status": self.status, "out": None if self.out is None else str(self.out),
-                **{k: v for k, v in self.summary().items() if k != "status"}}
+                **{k: v for k, v in self.summary().items() if k != "status"},
+                "cite": {**CITE, "version": __version__}}
 
     def write(self, folder) -> None:
         """``folder/record.json``, atomically."""
@@ -240,6 +257,35 @@ def versions(lammps_version: str | None) -> dict:
     return {**_installed(), **({"lammps": lammps_version} if lammps_version else {})}
 
 
+def lammps_version() -> str | None:
+    """The installed LAMMPS's version as a run records it (``lammps.__version__``,
+    the form of ``lammps.version()``, e.g. ``20250722``) and its Python package's
+    (``2025.7.22.4.0``, with the update), without starting LAMMPS; None without LAMMPS."""
+    try:
+        module = _imports.quietly("lammps")
+    except (ImportError, OSError):
+        return None
+    try:
+        wheel = f" (Python package lammps {metadata.version('lammps')})"
+    except metadata.PackageNotFoundError:
+        wheel = ""
+    return f"{module.__version__}{wheel}"
+
+
+def about() -> str:
+    """What ``granchain --version`` prints, one fact a line, as a methods section
+    needs them: granchain's version and commit, the versions of LAMMPS, Python,
+    NumPy and MDAnalysis, and what to cite."""
+    v = _installed()
+    return "\n".join([f"granchain {v['granchain']}",
+                      f"commit {git_commit() or 'unknown (not a git checkout)'}",
+                      f"LAMMPS {lammps_version() or 'not installed'}",
+                      f"Python {v['python']}",
+                      f"NumPy {v['numpy']}",
+                      f"MDAnalysis {v.get('MDAnalysis', 'not installed')}",
+                      f"cite: see {CITE['citation_file']} (granchain) and {PAPER}"])
+
+
 @functools.lru_cache(maxsize=1)
 def _installed() -> dict:
     """The versions ``versions`` reads of the installation, once per process."""
@@ -287,7 +333,11 @@ def units_record(plan) -> dict:
         "probes.npz": {"time": unit["time"], "grain": "grain number (0 is a striker)",
                        "velocity": unit["velocity"], "displacement": unit["length"],
                        **({"force": unit["force"]} if plan.scene.forces else {})},
-        "snapshots.npz": {"time": unit["time"], "velocity": unit["velocity"]},
+        "snapshots.npz": {"time": unit["time"], "velocity": unit["velocity"],
+                          "displacement": unit["length"]},
+        **({"trajectory.npz": {"time": unit["time"], "grain": "grain number (0 is a striker)",
+                               "velocity": unit["velocity"], "displacement": unit["length"]}}
+           if len(plan.schedule.frame_steps) else {}),
         "peaks.csv": {"grain": "grain number", "depth": "grains", "v_peak": unit["velocity"],
                       "t_peak": unit["time"], "a_peak": unit["length"], "t_arrival": unit["time"],
                       "rise_time": unit["time"], "speed": f"grains per {unit['time']}",

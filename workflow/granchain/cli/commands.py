@@ -7,7 +7,7 @@ import dataclasses
 import sys
 from pathlib import Path
 
-from . import calibration
+from . import calibration, folders, views
 from .options import (DEFAULT_OUT, dry_run, published, flags_in, number_option, out_folder,
                       prepared, progress_printer, scene_from_args, sweep_from_args, where, whole)
 from ..errors import InputError
@@ -48,6 +48,9 @@ def _run_options(p):
     p.add_argument("--deck-files", action="store_true",
                    help="with --engine reference: write the LAMMPS deck too (in.granchain, "
                         "its data and table), to run it later")
+    p.add_argument("--animate", action="store_true",
+                   help="write animation.gif too: the trajectory kept with --trajectory, "
+                        "else the snapshots")
 
 
 def _run_prepare(args):
@@ -63,7 +66,8 @@ def _run(args, context) -> int:
     from .. import store
     from ..jobs import run
     prep, out = context
-    rec = run.run(prep, out, progress=progress_printer(args), deck_files=args.deck_files)
+    rec = run.run(prep, out, progress=progress_printer(args), deck_files=args.deck_files,
+                  animate=args.animate)
     if not rec.ok:
         print(f"granchain: {flags_in(rec.message)}", file=sys.stderr)
         if args.json and rec.status == "crosscheck_failed":
@@ -99,6 +103,9 @@ def _sweep_options(p):
                    help="draw each scene's figures (snapshots.png, peaks.png) too")
     p.add_argument("--deck-files", action="store_true",
                    help="write the LAMMPS deck of a reference-only scene too")
+    p.add_argument("--animate", action="store_true",
+                   help="write each scene's animation.gif too (its trajectory, kept with "
+                        "--trajectory, else its snapshots)")
     p.add_argument("--plot", action="append", metavar="X:Y[:BY]",
                    help="draw column Y of the index against X, one curve per value of BY, into "
                         "OUT/plot_Y_vs_X[_by_BY].png (e.g. v_impulse:pulse_speed:precompression); "
@@ -149,7 +156,8 @@ def _sweep(args, context) -> int:
 
     def job():
         res = sweep.run(scenes, out, jobs=args.jobs, quiet=args.quiet, scheduler=args.scheduler,
-                        cluster=args.cluster_spec, plots=args.plots, deck_files=args.deck_files)
+                        cluster=args.cluster_spec, plots=args.plots, deck_files=args.deck_files,
+                        animate=args.animate)
         if args.plot:
             from ..jobs import table
             index = table.read(out)
@@ -372,27 +380,6 @@ def _precision(args, out) -> int:
     return 0
 
 
-def _verify_options(p):
-    p.add_argument("dir", metavar="DIR", help="a run folder or a sweep (or reproduce) folder")
-
-
-def _verify_prepare(args):
-    from .. import verify
-    verify.kind(args.dir)     # refused here if it is neither
-    return Path(args.dir)
-
-
-def _verify(args, folder) -> int:
-    from .. import verify
-    found, count = verify.verify(folder)
-    for line in found:
-        print(line)
-    runs = f"{count} run folder{'s' * (count != 1)}"
-    print(f"{folder}: {len(found)} finding{'s' * (len(found) != 1)} in {runs}" if found
-          else f"{folder}: intact ({runs} checked)", file=sys.stderr)
-    return 1 if found else 0
-
-
 @dataclasses.dataclass(frozen=True)
 class Command:
     """One subcommand: help, description, parents (shared options), its own
@@ -451,9 +438,34 @@ COMMANDS = {
                          "reference; report values with errors and how far to trust them, the "
                          "data and model drawn, and the best model rerun in LAMMPS.",
                          ("quiet",), calibration.options, calibration.prepare, calibration.run),
+    "animate": Command("animate a run: grain velocities over depth, frame by frame",
+                       "Animate a run folder's trajectory (kept with --trajectory) or its "
+                       "snapshots: the grains' velocity (or displacement) over depth, with the "
+                       "time and the leading front's depth on each frame; GIF, or MP4 where "
+                       "ffmpeg is found.", ("quiet",), views.animate_options,
+                       views.animate_prepare, views.animate_run),
+    "plot": Command("draw a run's space-time map",
+                    "Draw velocity over depth and time (log depth where the chain is long), "
+                    "each depth to its own largest speed, with theory's leading front over it.",
+                    (), views.plot_options, views.plot_prepare, views.plot_run),
+    "export": Command("write a run's frames for viewers: extended XYZ, LAMMPS dump, netCDF",
+                      "Write a run folder's trajectory (or snapshots) as an extended XYZ file "
+                      "(OVITO, ASE, MDAnalysis), a LAMMPS text dump (OVITO, VMD) or a netCDF "
+                      "file with dims (time, grain), velocities and displacements in float64 "
+                      "and the units named.", ("quiet",), views.export_options,
+                      views.export_prepare, views.export_run),
     "verify": Command("check a stored run or sweep folder against its manifests",
                       "Check every file of a run folder, or of every scene of a sweep folder and "
                       "its index, against its manifest (sizes, sha256) and the files against each "
-                      "other (statuses, fits, indexes); one line per finding; exit 0 only if "
-                      "all is intact.", (), _verify_options, _verify_prepare, _verify),
+                      "other (statuses, fits, indexes); a shared folder also against its "
+                      "shared.json (what it keeps; what it leaves out need not be there); a "
+                      "folder of result folders, each of them. One line per finding; exit 0 "
+                      "only if all is intact.", (), folders.verify_options, folders.verify_prepare,
+                      folders.verify_run),
+    "share": Command("declare a results folder shared: what it keeps, what it leaves out",
+                     "Write DIR/shared.json: every file DIR keeps with its size and sha256, what "
+                     "it leaves out and why (scene caches, LAMMPS's dumps, decks: the same "
+                     "policy in every folder), and the granchain version and commit that wrote "
+                     "it; 'granchain verify DIR' then checks a copy of DIR (a clone) against it.",
+                     (), folders.share_options, folders.share_prepare, folders.share_run),
 }

@@ -138,10 +138,18 @@ def scene_parent(axes: bool) -> argparse.ArgumentParser:
     parent.add_argument("--no-window", action="store_true",
                         help="integrate the whole chain at every step, in both engines, instead "
                              "of only the grains the signal can have reached")
+    parent.add_argument("--trajectory", dest="trajectory", type=number_option, nargs="?",
+                        const=DEFAULT_FRAMES, default=None, metavar="FRAMES",
+                        help=f"keep the whole chain at FRAMES times evenly spaced over the run "
+                             f"(default {DEFAULT_FRAMES}) as trajectory.npz, float64, for "
+                             "animations and viewers (granchain animate, export)")
     parent.add_argument("--no-forces", action="store_true",
                         help="dump the probes alone, without the neighbours whose displacements "
                              "give the force each probe reads (probes.npz then has no force)")
     return parent
+
+
+DEFAULT_FRAMES = 200     # --trajectory's frames when none are given
 
 
 def quiet_parent() -> argparse.ArgumentParser:

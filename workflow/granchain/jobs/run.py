@@ -29,12 +29,14 @@ from .. import plots, record, store
 from ..analysis import crosscheck, fits, observables, pulse
 from ..engines import guard, registry
 from ..engines.lammps import deck, text as lammps_text
+from ..engines.lammps.names import FRAME_DUMP
 from ..engines.reference.spec import SCHEMES
 from ..errors import EngineError, InputError, StabilityError
 from ..model import energy, precision, theory
 from ..model.layout import Layout, layout
 from ..model.plan import Plan, plan as make_plan
 from ..model.scene import Scene
+from ..views import animation, frames, spacetime
 
 FILES = record.RUN_FILES
 WRITTEN_LAST = ("record", "manifest")   # made after the list of files is taken
@@ -207,9 +209,15 @@ def measure(prepared: Prepared, engines: Engines, progress=lambda msg: None) -> 
 
 
 def draw(prepared: Prepared, measured: Measured, folder: Path) -> None:
-    """Fig. 1 and Fig. 2 of the run: snapshots and peaks with their fits."""
+    """Fig. 1 and Fig. 2 of the run: snapshots and peaks with their fits; the
+    space-time map (of the trajectory where the run keeps one, else of the probes)."""
     pl, traj = prepared.plan, measured.trajectory
     label = "SI" if pl.statics.units.system == "si" else "program units"
+    if traj.frame_time is not None:
+        ax = spacetime.from_frames(frames.from_trajectory(traj, pl))
+    else:
+        ax = spacetime.draw(traj.time, traj.grain, traj.velocity, pl, frames.units(pl))
+    plots.save(ax, folder / FILES["spacetime_png"])
     plots.save(plots.snapshots(traj.snapshot_time, traj.snapshot_velocity, pl.scene, units=label,
                                first_grain=pl.statics.first_grain), folder / FILES["snapshots_png"])
     plots.save(plots.peaks(measured.peaks, measured.fitted, pl.scene, units=label),
@@ -286,6 +294,9 @@ def _write_measured(tmp: Path, pl: Plan, measured: Measured, passed: bool) -> No
     traj = measured.trajectory
     store.save_npz(tmp / FILES["probes"], traj.probes_npz())
     store.save_npz(tmp / FILES["snapshots"], traj.snapshots_npz())
+    frames = traj.trajectory_npz(pl.statics.first_grain)
+    if frames is not None:
+        store.save_npz(tmp / FILES["trajectory"], frames)
     store.write_csv(tmp / FILES["peaks"], measured.peaks.rows(), observables.COLUMNS)
     store.write_json(tmp / FILES["fit"], {
         "status": "ok" if passed else "failed",
@@ -301,7 +312,7 @@ def _write_measured(tmp: Path, pl: Plan, measured: Measured, passed: bool) -> No
 
 def run(prepared: Prepared | Scene | Plan, out, progress=lambda msg: None,
         keep_dumps: bool = True, concurrent: bool = True, plots: bool = True,
-        deck_files: bool = False, meanwhile=None) -> record.RunRecord:
+        deck_files: bool = False, meanwhile=None, animate: bool = False) -> record.RunRecord:
     """Run a prepared scene (or a scene or plan, prepared here) into the folder
     ``out``, replaced only by a complete run that passed; returns the run's
     record, whatever its status (see the module). ``keep_dumps=False`` deletes
@@ -309,7 +320,10 @@ def run(prepared: Prepared | Scene | Plan, out, progress=lambda msg: None,
     engines one after the other; ``plots=False`` draws no figure (a sweep's
     scenes by default). The LAMMPS deck is written where LAMMPS runs, and for
     the reference alone only with ``deck_files``. ``meanwhile()``: called once
-    while LAMMPS runs (a sweep makes its next scene ready)."""
+    while LAMMPS runs (a sweep makes its next scene ready). ``animate`` writes
+    ``animation.gif`` (``views.animation``) of the trajectory the run keeps,
+    else of its snapshots. The trajectory's text dump is never kept: it is
+    read into ``trajectory.npz``."""
     t_start = time.perf_counter()
     if not isinstance(prepared, Prepared):
         prepared = prepare(prepared)
@@ -332,6 +346,11 @@ def run(prepared: Prepared | Scene | Plan, out, progress=lambda msg: None,
             return _publish_failure(prepared, tmp, out, exc, t_start)
         if plots:
             draw(prepared, measured, tmp)
+        if animate:
+            progress("animation")
+            animation.write(frames.from_trajectory(measured.trajectory, pl),
+                            tmp / FILES["animation"])
+        (tmp / FRAME_DUMP).unlink(missing_ok=True)    # read into trajectory.npz
         check = measured.check
         passed = check["status"] != "failed"
         status = "ok" if passed else "crosscheck_failed"

@@ -123,8 +123,8 @@ class SweepJob(tasks.Job):
 
     name = "scene"
 
-    def __init__(self, plots: bool = False, deck_files: bool = False):
-        self.plots, self.deck_files = plots, deck_files
+    def __init__(self, plots: bool = False, deck_files: bool = False, animate: bool = False):
+        self.plots, self.deck_files, self.animate = plots, deck_files, animate
 
     def load(self, task, folder, source):
         rec, why = load(folder)
@@ -143,7 +143,8 @@ class SweepJob(tasks.Job):
         meanwhile = None if upcoming is None else (lambda: one_run.make_ready(upcoming.payload))
         try:
             rec = one_run.run(scene, folder, keep_dumps=False, concurrent=False,
-                              plots=self.plots, deck_files=self.deck_files, meanwhile=meanwhile)
+                              plots=self.plots, deck_files=self.deck_files, meanwhile=meanwhile,
+                              animate=self.animate)
         except Exception as exc:   # anything else: this scene fails, the sweep goes on
             rec = failed(scene, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0)
         return _entry(scene, task.key, rec, "computed", worker)
@@ -263,16 +264,17 @@ class SweepResult:
 
 def run(scenes: list[Scene | one_run.Prepared], out, jobs: int | None = None, quiet: bool = False,
         stream=sys.stderr, scheduler: str | None = None, cluster: dict | None = None,
-        plots: bool = False, deck_files: bool = False) -> SweepResult:
+        plots: bool = False, deck_files: bool = False, animate: bool = False) -> SweepResult:
     """Run every scene not yet stored under ``out`` (``tasks.run``): on the
     local Dask cluster by default (``jobs`` scene slots, the usable cores
     otherwise), a running ``scheduler``, or batch-job workers (``cluster``).
-    A scene draws its figures only with ``plots``, and a reference-only one
-    writes its LAMMPS deck only with ``deck_files``; a stored scene is reused
+    A scene draws its figures only with ``plots``, its animation only with
+    ``animate``, and a reference-only one writes its LAMMPS deck only with
+    ``deck_files``; a stored scene is reused
     as it is. ``scenes`` may be prepared already (``run.prepare``)."""
     out = store.check_writable(out, index=INDEX_JSON)
     # every scene checked, planned and keyed: bad input is refused before any runs
     todo = [task(s) for s in scenes]
-    entries = tasks.run(SweepJob(plots, deck_files), todo, out, jobs=jobs, scheduler=scheduler,
+    entries = tasks.run(SweepJob(plots, deck_files, animate), todo, out, jobs=jobs, scheduler=scheduler,
                         cluster_spec=cluster, quiet=quiet, stream=stream)
     return SweepResult(out, [entries[k] for k in dict.fromkeys(t.key for t in todo)])

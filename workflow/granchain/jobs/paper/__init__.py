@@ -17,7 +17,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .figures import fig1, fig2, fig3, fig4, fig_crossover
+from .figures import fig1, fig1_animation, fig1_space_time, fig2, fig3, fig4, fig_crossover
 from .report import readme
 from .scenes import CANONICAL_DECKS, FULL, PAPER, QUICK, Figures, figures_for
 from .statements import discussion
@@ -55,6 +55,8 @@ def reproduce(out, quick: bool = False, jobs: int | None = None, decks: Path | N
     store.write_json(out / "crossover.json", {"scenes": cross_table, "scaling": scaling})
 
     plots.publish(out / "fig1_snapshots.png", lambda path: fig1(plan, stored, path))
+    plots.publish(out / "fig1_spacetime.png", lambda path: fig1_space_time(plan, stored, path))
+    fig1_animation(plan, stored, out / "fig1_animation.gif")
     fitted2 = plots.publish(out / "fig2_peaks.png", lambda path: fig2(plan, stored, path))
     plots.publish(out / "fig3_exponents_vs_impulse.png", lambda path: fig3(plan, stored, path))
     plots.publish(out / "fig4_exponents_vs_p.png", lambda path: fig4(plan, stored, path))

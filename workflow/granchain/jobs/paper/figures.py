@@ -12,6 +12,7 @@ from ... import plots
 from ...analysis import fits
 from ...model import theory
 from ...model.plan import plan as make_plan
+from ...views import animation, spacetime
 
 
 def val(f: dict | None) -> float:
@@ -24,16 +25,40 @@ def err(f: dict | None) -> float:
     return sum((f or {}).get(k) or 0.0 for k in ("stderr", "systematic"))
 
 
-def fig1(plan, stored, path):
-    axes = plots.grid(1, len(plan.fig1_impulses), size=(5.2, 3.8))
+def _fig1_panels(plan, stored, path, size, draw):
+    """One panel per impulse of Fig. 1: ``draw(ax, scene, stored)``."""
+    axes = plots.grid(1, len(plan.fig1_impulses), size=size)
     for ax, s in zip(axes, plan.fig1()):
         st = get(stored, s)
         if st is None:
             ax.set_title(f"v_i = {s.v_impulse:g}: not available")
-            continue
+        else:
+            draw(ax, s, st)
+    plots.save(axes, path)
+
+
+def fig1(plan, stored, path):
+    def draw(ax, s, st):
         times, v = st.snapshots()
         plots.snapshots(times, v, s, ax=ax, count=4)
-    plots.save(axes, path)
+    _fig1_panels(plan, stored, path, (5.2, 3.8), draw)
+
+
+def fig1_space_time(plan, stored, path):
+    """Fig. 1's scenes as space-time maps: velocity over depth and time, each
+    depth to its own largest speed, theory's leading front drawn over it."""
+    def draw(ax, s, st):
+        spacetime.from_folder(st.folder, ax=ax, source="probes")
+        ax.set_title(f"p = {s.p:g}, v_i = {s.v_impulse:g}", fontsize="medium")
+    _fig1_panels(plan, stored, path, (5.2, 4.2), draw)
+
+
+def fig1_animation(plan, stored, path):
+    """The weak scene of Fig. 1 animated from its snapshots (``views.animation``)."""
+    st = get(stored, plan.weak())
+    if st is not None:
+        animation.animate(st.folder, path, source="snapshots")
+    return st is not None
 
 
 def fig2(plan, stored, path):

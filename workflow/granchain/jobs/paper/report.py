@@ -29,6 +29,8 @@ FILES = """
 ## Files
 
 - `fig1_snapshots.png`: velocity against depth, v_i = 1e-3, 1, 1e3 (p = 3/2).
+- `fig1_spacetime.png`: the same scenes' velocity over depth and time (each depth to its own largest speed), theory's leading front (Eq. 11) drawn over it.
+- `fig1_animation.gif`: the weak scene (v_i = 1e-3) frame by frame, one frame per snapshot.
 - `fig2_peaks.png`: leading and second-leading peaks of velocity and displacement, log-log, with fits.
 - `fig3_exponents_vs_impulse.png`: velocity and speed exponents against v_i for p = 1.2, 1.5, 2.0.
 - `fig4_exponents_vs_p.png`: displacement and velocity exponents against p, theory curves.

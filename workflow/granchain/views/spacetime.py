@@ -1,0 +1,95 @@
+"""The space-time map: grain velocity over depth and time, in one picture.
+
+Each depth's velocity is shown as a fraction of its own largest speed, so the
+front stays visible however much it has decayed; depth is on a log axis where
+the chain is long. Drawn over it is theory's leading front: the time at which
+a signal crossing every contact at its local sound speed (Eq. 11's phase
+speed; for an unloaded chain the solitary wave's speed at the impulse,
+``model.travel``) reaches each depth.
+
+The data are the probes' series (every run has them: dense in time, at the
+probe grains), or a kept trajectory's frames (every grain, evenly in time).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .. import plots, record
+from .frames import Frames, load, run_plan, units as unit_names
+
+LONG_CHAIN = 200       # grains from which depth is drawn on a log axis
+PROBES = record.RUN_FILES["probes"]
+
+
+def theory_front(pl, depth: np.ndarray) -> np.ndarray:
+    """Theory's arrival time of the leading front at each ``depth`` (grain
+    numbers, interpolated between grains), in the run's output units
+    (``model.travel.Travel``)."""
+    st = pl.statics
+    arrivals = pl.travel.arrival_times()
+    t = np.interp(np.asarray(depth, float) - st.first_grain, np.arange(len(arrivals)), arrivals)
+    return t * st.units.time if st.units.system == "si" else t
+
+
+def draw(time, grain, velocity, pl, units: dict, ax=None, title: str | None = None):
+    """The map of ``velocity`` (T, G) at ``time`` (T,) and ``grain`` (G,) on ``ax``
+    (a new figure when None); returns the Axes."""
+    if ax is None:
+        ax = plots.figure((6.4, 4.6)).add_subplot()
+    grain = np.asarray(grain)
+    keep = grain >= 1                          # a striker (grain 0) has no depth on a log axis
+    grain, velocity = grain[keep], np.asarray(velocity)[:, keep]
+    scale = np.abs(velocity).max(axis=0)
+    shown = velocity / np.where(scale > 0, scale, 1.0)
+    logx = grain.max() >= LONG_CHAIN and grain.min() >= 1
+    mesh = ax.pcolormesh(grain, time, shown, shading="nearest", cmap="RdBu_r", vmin=-1.0,
+                         vmax=1.0, rasterized=True)
+    depth = np.geomspace(max(grain.min(), 1), grain.max(), 200) if logx else \
+        np.linspace(grain.min(), grain.max(), 200)
+    front = theory_front(pl, depth)
+    inside = front <= time.max()
+    ax.plot(depth[inside], front[inside], "k--", lw=1.2, label="leading front, theory (Eq. 11)")
+    if logx:                                   # then the front is near a straight line
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+    ax.set_xlim(grain.min(), grain.max())
+    positive = time[time > 0]
+    ax.set_ylim(positive.min() if logx and len(positive) else time.min(), time.max())
+    ax.set_xlabel("depth h (grains from the top)")
+    ax.set_ylabel(f"time t ({units['time']})")
+    ax.figure.colorbar(mesh, ax=ax, label="v / max|v| at that depth (+ down)")
+    sc = pl.scene
+    ax.set_title(title or f"grain velocity: p = {sc.p:g}, {pl.statics.grains} grains",
+                 fontsize="medium")
+    ax.legend(loc="upper left", fontsize="small", framealpha=0.8)
+    return ax
+
+
+def from_frames(frames: Frames, ax=None):
+    """The map of a run's frames (``views.frames``)."""
+    return draw(frames.time, frames.grain, frames.velocity, frames.plan, frames.units, ax,
+                title=f"grain velocity ({frames.source}): p = {frames.plan.scene.p:g}, "
+                      f"{frames.plan.statics.grains} grains")
+
+
+def from_folder(folder, ax=None, source: str = "auto"):
+    """The map of the run in ``folder``: from its trajectory where it kept one
+    (or ``source="trajectory"``), else from its probes (``source="probes"``)."""
+    folder = Path(folder).expanduser()
+    if source == "trajectory" or (source == "auto" and (folder / frames_file()).exists()):
+        return from_frames(load(folder, "trajectory"), ax)
+    pl = run_plan(folder)
+    try:
+        with np.load(folder / PROBES) as z:
+            time, grain, velocity = z["time"], z["grain"], z["velocity"]
+    except (OSError, KeyError, ValueError) as exc:
+        from ..errors import InputError
+        raise InputError("DIR", str(folder), f"its {PROBES} does not read ({exc})") from None
+    return draw(time, grain, velocity, pl, unit_names(pl), ax)
+
+
+def frames_file() -> str:
+    return record.RUN_FILES["trajectory"]
