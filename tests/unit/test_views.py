@@ -127,7 +127,7 @@ def test_the_space_time_map_shows_the_probes_or_the_frames(runs, tmp_path):
         mesh = [c for c in ax.collections if isinstance(c, QuadMesh)][0]
         values = mesh.get_array()
         assert values.shape[1] == width and np.nanmax(np.abs(values)) == pytest.approx(1.0)
-        assert ax.get_lines()[0].get_label().startswith("leading front")
+        assert ax.get_lines()[0].get_label() == "leading front at the sound speed (Eq. 11)"
 
 
 def test_theory_front_arrives_when_the_plan_says():

@@ -66,10 +66,10 @@ def frames(folder, source: str = "auto"):
     return _frames.load(folder, source)
 
 
-def space_time(folder, ax=None, source: str = "auto"):
+def space_time(folder, ax=None, source: str = "probes"):
     """The run's space-time map (velocity over depth and time, theory's front
     over it) on ``ax`` (a new matplotlib Figure's when None); returns the Axes.
-    ``source``: ``trajectory`` or ``probes`` (default: the trajectory where kept)."""
+    ``source``: ``probes`` (dense in time) or ``trajectory`` (every grain)."""
     from .views import spacetime
     return spacetime.from_folder(folder, ax, source)
 

@@ -54,9 +54,9 @@ def plot_options(p):
     p.add_argument("--space-time", dest="space_time", action="store_true", required=True,
                    help="velocity over depth and time in one picture, theory's leading "
                         "front drawn over it")
-    p.add_argument("--frames", default="auto", choices=("auto", "trajectory", "probes"),
-                   help="the run's trajectory (kept with --trajectory) or its probes "
-                        "(default: the trajectory where the run kept one)")
+    p.add_argument("--frames", default="probes", choices=("probes", "trajectory"),
+                   help="the run's probes (default: dense in time, at log-spaced depths) or "
+                        "its trajectory (kept with --trajectory: every grain, at its frames)")
     p.add_argument("--out", default=None,
                    help="the picture (default DIR_NAME.spacetime.png in this folder)")
 

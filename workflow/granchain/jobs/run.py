@@ -210,14 +210,11 @@ def measure(prepared: Prepared, engines: Engines, progress=lambda msg: None) -> 
 
 def draw(prepared: Prepared, measured: Measured, folder: Path) -> None:
     """Fig. 1 and Fig. 2 of the run: snapshots and peaks with their fits; the
-    space-time map (of the trajectory where the run keeps one, else of the probes)."""
+    space-time map of the probes."""
     pl, traj = prepared.plan, measured.trajectory
     label = "SI" if pl.statics.units.system == "si" else "program units"
-    if traj.frame_time is not None:
-        ax = spacetime.from_frames(frames.from_trajectory(traj, pl))
-    else:
-        ax = spacetime.draw(traj.time, traj.grain, traj.velocity, pl, frames.units(pl))
-    plots.save(ax, folder / FILES["spacetime_png"])
+    plots.save(spacetime.draw(traj.time, traj.grain, traj.velocity, pl, frames.units(pl)),
+               folder / FILES["spacetime_png"])
     plots.save(plots.snapshots(traj.snapshot_time, traj.snapshot_velocity, pl.scene, units=label,
                                first_grain=pl.statics.first_grain), folder / FILES["snapshots_png"])
     plots.save(plots.peaks(measured.peaks, measured.fitted, pl.scene, units=label),

@@ -2,7 +2,9 @@
 depth, frame by frame, with the time and the leading front's depth on each.
 
 Frames are the run's trajectory where it kept one, else its snapshots
-(``views.frames``). Each frame shows the quantity as a fraction of that frame's
+(``views.frames``). Snapshots, log-spaced in time, are drawn over log depth
+on a long chain, where the front then moves evenly from frame to frame; a
+trajectory's frames, evenly spaced in time, over linear depth. Each frame shows the quantity as a fraction of that frame's
 largest value, named in its title, so that a front that has decayed a hundred
 times is as readable as the first; the axes are drawn once and each frame only
 redraws the curve, the two fronts and the title (Agg's blitting).
@@ -26,8 +28,8 @@ import numpy as np
 
 from .. import plots, store
 from ..errors import InputError
-from .frames import UNIT_KEYS, Frames, load, target
-from .spacetime import LONG_CHAIN, theory_front
+from .frames import TRAJECTORY, UNIT_KEYS, Frames, load, target
+from .spacetime import LONG_CHAIN, front_label, theory_front
 
 FORMATS = (".gif", ".mp4")
 FPS = 10
@@ -80,7 +82,9 @@ def render(frames: Frames, quantity: str = "velocity", size=SIZE):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     values = frames.quantity(quantity)
     grain = frames.grain
-    long = grain.max() >= LONG_CHAIN
+    # the snapshots are log-spaced in time: on log depth the front moves evenly; a
+    # trajectory's frames are evenly spaced in time, and drawn on linear depth
+    long = grain.max() >= LONG_CHAIN and frames.source != TRAJECTORY
     keep = grain >= 1 if long else np.ones(len(grain), bool)   # a striker has no log depth
     depth, values = grain[keep], values[:, keep]
     fronts = frames.front_depth()
@@ -102,7 +106,7 @@ def render(frames: Frames, quantity: str = "velocity", size=SIZE):
     measured = ax.axvline(depth[0], color="0.45", lw=0.9, animated=True,
                           label="leading front (1 % of the frame's peak speed)")
     predicted = ax.axvline(depth[0], color="k", ls="--", lw=0.9, animated=True,
-                           label="theory's front (Eq. 11)")
+                           label="theory: " + front_label(frames.plan))
     ax.legend(loc="lower left", fontsize="x-small", framealpha=0.85)
     title = ax.set_title(" ", fontsize="medium", animated=True)
     fig.set_layout_engine("none")           # laid out once, below, with a title in place

@@ -8,7 +8,8 @@ speed; for an unloaded chain the solitary wave's speed at the impulse,
 ``model.travel``) reaches each depth.
 
 The data are the probes' series (every run has them: dense in time, at the
-probe grains), or a kept trajectory's frames (every grain, evenly in time).
+probe grains, so every depth's peak is in them), or on request a kept
+trajectory's frames (every grain, evenly in time, on a linear time axis).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import plots, record
+from ..model import theory
 from .frames import Frames, load, run_plan, units as unit_names
 
 LONG_CHAIN = 200       # grains from which depth is drawn on a log axis
@@ -34,9 +36,26 @@ def theory_front(pl, depth: np.ndarray) -> np.ndarray:
     return t * st.units.time if st.units.system == "si" else t
 
 
-def draw(time, grain, velocity, pl, units: dict, ax=None, title: str | None = None):
+def front_label(pl) -> str:
+    """What the theory curve is: Eq. 11's sound-speed front where the local
+    sound speed is the faster everywhere, else the front with the impulse's
+    solitary wave where that runs ahead."""
+    tr = pl.travel
+    solitary = theory.solitary_speed(pl.statics.velocity, pl.scene.p, pl.statics.eta,
+                                     pl.statics.mass)
+    if np.all(tr.sound_speed >= solitary):
+        return "leading front at the sound speed (Eq. 11)"
+    if np.all(tr.sound_speed <= 0.0):
+        return "leading front at the impulse's solitary-wave speed"
+    return "leading front, theory: solitary wave, then sound (Eq. 11)"
+
+
+def draw(time, grain, velocity, pl, units: dict, ax=None, title: str | None = None,
+         log_time: bool = True):
     """The map of ``velocity`` (T, G) at ``time`` (T,) and ``grain`` (G,) on ``ax``
-    (a new figure when None); returns the Axes."""
+    (a new figure when None); returns the Axes. On a long chain depth is on a
+    log axis, and time too with ``log_time`` (series dense in time, as the
+    probes'; a trajectory's few frames are drawn on a linear one)."""
     if ax is None:
         ax = plots.figure((6.4, 4.6)).add_subplot()
     grain = np.asarray(grain)
@@ -51,13 +70,15 @@ def draw(time, grain, velocity, pl, units: dict, ax=None, title: str | None = No
         np.linspace(grain.min(), grain.max(), 200)
     front = theory_front(pl, depth)
     inside = front <= time.max()
-    ax.plot(depth[inside], front[inside], "k--", lw=1.2, label="leading front, theory (Eq. 11)")
-    if logx:                                   # then the front is near a straight line
+    ax.plot(depth[inside], front[inside], "k--", lw=1.2, label=front_label(pl))
+    logy = logx and log_time
+    if logx:
         ax.set_xscale("log")
+    if logy:                                   # then the front is near a straight line
         ax.set_yscale("log")
     ax.set_xlim(grain.min(), grain.max())
     positive = time[time > 0]
-    ax.set_ylim(positive.min() if logx and len(positive) else time.min(), time.max())
+    ax.set_ylim(positive.min() if logy and len(positive) else time.min(), time.max())
     ax.set_xlabel("depth h (grains from the top)")
     ax.set_ylabel(f"time t ({units['time']})")
     ax.figure.colorbar(mesh, ax=ax, label="v / max|v| at that depth (+ down)")
@@ -72,14 +93,21 @@ def from_frames(frames: Frames, ax=None):
     """The map of a run's frames (``views.frames``)."""
     return draw(frames.time, frames.grain, frames.velocity, frames.plan, frames.units, ax,
                 title=f"grain velocity ({frames.source}): p = {frames.plan.scene.p:g}, "
-                      f"{frames.plan.statics.grains} grains")
+                      f"{frames.plan.statics.grains} grains", log_time=False)
 
 
-def from_folder(folder, ax=None, source: str = "auto"):
-    """The map of the run in ``folder``: from its trajectory where it kept one
-    (or ``source="trajectory"``), else from its probes (``source="probes"``)."""
+SOURCES = ("probes", "trajectory")
+
+
+def from_folder(folder, ax=None, source: str = "probes"):
+    """The map of the run in ``folder``: from its probes (dense in time, at
+    log-spaced depths: every depth's peak is in them), or from the trajectory
+    it kept (``source="trajectory"``: every grain, at its frames)."""
     folder = Path(folder).expanduser()
-    if source == "trajectory" or (source == "auto" and (folder / frames_file()).exists()):
+    if source not in SOURCES:
+        from ..errors import InputError
+        raise InputError("--frames", source, f"expected one of {', '.join(SOURCES)}")
+    if source == "trajectory":
         return from_frames(load(folder, "trajectory"), ax)
     pl = run_plan(folder)
     try:
@@ -89,7 +117,3 @@ def from_folder(folder, ax=None, source: str = "auto"):
         from ..errors import InputError
         raise InputError("DIR", str(folder), f"its {PROBES} does not read ({exc})") from None
     return draw(time, grain, velocity, pl, unit_names(pl), ax)
-
-
-def frames_file() -> str:
-    return record.RUN_FILES["trajectory"]
