@@ -29,7 +29,8 @@ def test_weak_scene_matches_reference_and_files_are_complete(tmp_path):
     assert res.status == "ok", res.message
     assert res.summary()["crosscheck"]["max_rel_velocity_diff"] <= 1e-5
     for key, name in pipeline.FILES.items():
-        assert (out / name).exists() != (key in record.DISSIPATIVE_FILES), name
+        absent = key in record.DISSIPATIVE_FILES or key in record.ON_REQUEST_FILES
+        assert (out / name).exists() != absent, name
     npz = np.load(out / "probes.npz")
     assert set(npz.files) == {"time", "grain", "velocity", "displacement", "force"}
     assert npz["velocity"].shape == npz["force"].shape == (len(npz["time"]), len(npz["grain"]))

@@ -14,9 +14,11 @@ def test_quiet_chain_stays_at_rest(tmp_path):
     res = pipeline.run(s, tmp_path / "quiet")
     assert res.status == "ok", res.message
     probes = np.load(tmp_path / "quiet" / "probes.npz")
-    steps, snaps = dumps.read_snapshots(tmp_path / "quiet", pl)
+    steps, snaps, moved = dumps.read_snapshots(tmp_path / "quiet", pl)
     assert probes["time"][-1] == pytest.approx(15.0, abs=pl.dt * pl.budget.sample_every)
     # a carelessly sized table rings at 1e-4 (see the digest); the bar is 5e-7
     assert np.abs(probes["velocity"]).max() <= 5e-7
     assert np.abs(snaps).max() <= 5e-7
+    # no grain moves further than that speed carries it over the run
+    assert np.abs(moved).max() <= 5e-7 * 15.0
     assert res.summary()["exponents"] == {q: None for q in res.summary()["exponents"]}

@@ -101,7 +101,7 @@ def test_the_tutorial_runs_and_shows_its_outputs(tmp_path, monkeypatch):
     assert "image/png" in mimetypes(cell_with(nb, "granchain.space_time(out)"))
     assert "image/gif" in mimetypes(cell_with(nb, 'out / "animation.gif"'))
 
-    beads = stdout(cell_with(nb, "load_file(steel_file"))
+    beads = stdout(cell_with(nb, "granchain.scene_file(steel_file"))
     assert "status: ok; cross-check: passed" in beads and "pulse_speed" in beads, beads
 
     sweep = cell_with(nb, "np.polyfit(np.log(v), np.log(speed), 1)")

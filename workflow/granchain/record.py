@@ -62,6 +62,7 @@ RUN_FILES = {
 }
 MEASURED = ("probes", "snapshots", "peaks", "fit", "crosscheck")
 DISSIPATIVE_FILES = ("energy", "energy_png")     # written by a dissipative run only
+ON_REQUEST_FILES = ("trajectory", "animation")    # written with --trajectory, --animate only
 #: what to cite for a run (``record.json`` ``cite``, ``granchain --version``): the
 #: software as CITATION.cff says, and the paper whose simulations it reproduces
 CITE = {

@@ -96,7 +96,8 @@ def render(frames: Frames, quantity: str = "velocity", size=SIZE):
     ax = fig.add_subplot()
     if long:
         ax.set_xscale("log")
-    ax.set_xlim(depth.min(), depth.max())
+    lo, hi = depth.min(), depth.max()
+    ax.set_xlim(*((lo, hi) if hi > lo else (lo - 0.5, hi + 0.5)))   # one grain
     ax.set_ylim(-1.15, 1.15)
     ax.axhline(0.0, color="0.85", lw=0.6)
     ax.set_xlabel("depth h (grains from the top)")

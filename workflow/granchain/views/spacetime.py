@@ -76,7 +76,8 @@ def draw(time, grain, velocity, pl, units: dict, ax=None, title: str | None = No
         ax.set_xscale("log")
     if logy:                                   # then the front is near a straight line
         ax.set_yscale("log")
-    ax.set_xlim(grain.min(), grain.max())
+    lo, hi = grain.min(), grain.max()
+    ax.set_xlim(*((lo, hi) if hi > lo else (lo - 0.5, hi + 0.5)))    # one probe: one column
     positive = time[time > 0]
     ax.set_ylim(positive.min() if logy and len(positive) else time.min(), time.max())
     ax.set_xlabel("depth h (grains from the top)")
