@@ -44,3 +44,17 @@ def test_lammps_keeps_the_frames_the_reference_computes(scene, tmp_path):
             assert scale > 0 and np.abs(a[q] - b[q]).max() <= tol * scale, (name, q)
     frames = arrays(tmp_path / "lammps", "trajectory.npz")
     assert len(frames["time"]) >= 25 and frames["velocity"].shape[1] == frames["grain"].size
+
+
+def test_a_sweep_keeps_each_scenes_trajectory_and_animation(tmp_path):
+    import granchain
+    from PIL import Image
+    table = granchain.sweep(tmp_path / "sweep", grains=40, v_impulse=[1e-2, 2e-2], gravity=0,
+                            engine="reference", trajectory=20, animate=True, jobs=1)
+    assert [r["status"] for r in table.rows] == ["ok", "ok"]
+    for folder in sorted(p for p in (tmp_path / "sweep" / "scenes").iterdir()
+                         if not p.name.startswith(".")):
+        frames = arrays(folder, "trajectory.npz")
+        with Image.open(folder / "animation.gif") as im:
+            assert im.n_frames == len(frames["time"]) >= 15
+    assert not list((tmp_path / "sweep" / "scenes").glob("*/*.dump"))

@@ -93,7 +93,7 @@ def export(folder, out, format: str, source: str = "auto"):
 
 def sweep(out, *, scene=None, set=(), materials=None, jobs: int | None = None,
           scheduler: str | None = None, plots: bool = False, deck_files: bool = False,
-          quiet: bool = True, **axes):
+          animate: bool = False, quiet: bool = True, **axes):
     """Run a parameter study into the folder ``out``, as ``granchain sweep``
     does, and return its index as a table (``jobs.table.Table``: a column by
     name, ``table["pulse_speed_m_s"]``, and ``rows``, ``units``).
@@ -104,7 +104,8 @@ def sweep(out, *, scene=None, set=(), materials=None, jobs: int | None = None,
     fields ``set`` reaches (``["grains[1].diameter=4 mm:8 mm:9"]``);
     ``materials``: a materials file. Every scene is checked before any runs
     (InputError naming the option); a stored scene is reused. ``jobs``,
-    ``scheduler``: the Dask cluster (docs/scaling.md)."""
+    ``scheduler``: the Dask cluster (docs/scaling.md); ``plots``, ``animate``:
+    each scene's figures and ``animation.gif`` too."""
     from .cli.main import build_parser
     from .cli.options import OPTIONS, SCENE_FIELDS, sweep_from_args
     from .jobs import sweep as sweeps, table
@@ -120,7 +121,7 @@ def sweep(out, *, scene=None, set=(), materials=None, jobs: int | None = None,
     args.scene, args.set, args.materials = scene, list(set), materials
     scenes = sweep_from_args(args)
     sweeps.run(scenes, out, jobs=jobs, quiet=quiet, scheduler=scheduler, plots=plots,
-               deck_files=deck_files)
+               deck_files=deck_files, animate=animate)
     return table.read(out)
 
 
