@@ -6,7 +6,9 @@ LAMMPS (``pytest -m unit`` is a loop of seconds), ``tests/lammps`` runs the
 real engine on small chains and whole commands in real processes,
 ``tests/slow`` holds the full-size validations and whole-job smoke runs,
 ``tests/docs`` builds the documentation (Sphinx, warnings as errors) and checks
-the package's metadata (CITATION.cff, the licence).
+the package's metadata (CITATION.cff, the licence), ``tests/cluster`` runs
+sweeps through a real SLURM (``scripts/local-slurm``; skipped where none
+answers, failed under CI).
 ``tests/support`` holds what tests of several tiers share (generated scenes,
 closed forms, a run that keeps what the cross-check compared), imported by
 module name (``pythonpath`` in pyproject.toml). ``pytest -m "not slow"`` is the quick loop; plain ``pytest`` runs everything,
@@ -34,7 +36,7 @@ settings.register_profile("explore", parent=settings.get_profile("granchain"),
                           derandomize=False)
 settings.load_profile("granchain")
 
-TIERS = ("unit", "lammps", "slow", "docs")
+TIERS = ("unit", "lammps", "slow", "docs", "cluster")
 HERE = Path(__file__).parent
 
 
@@ -47,8 +49,8 @@ def pytest_collection_modifyitems(items):
     for item in items:
         tier = Path(item.fspath).relative_to(HERE).parts[0]
         if tier not in TIERS:
-            raise pytest.UsageError(f"{item.nodeid}: a test lives in tests/unit, tests/lammps, "
-                                    "tests/slow or tests/docs, the folder of its tier")
+            raise pytest.UsageError(f"{item.nodeid}: a test lives in the folder of its tier, "
+                                    f"one of tests/{', tests/'.join(TIERS)}")
         item.add_marker(getattr(pytest.mark, tier))
         if _shares_a_module_fixture(item):
             # pytest-xdist (--dist loadgroup, pyproject.toml) keeps the tests of a module

@@ -124,6 +124,8 @@ def _sweep_prepare(args):
         names, units = sweep.index_columns(scenes)
         for spec in args.plot:
             table.check_plot(spec, names, units)
+    if args.cluster_spec is not None:
+        sweep.check_memory(args.cluster_spec, scenes)
     if args.dry_run:
         return scenes, None
     return scenes, out_folder(args, index=sweep.INDEX_JSON)

@@ -183,6 +183,10 @@ def jobs_parent() -> argparse.ArgumentParser:
                         help="the queue or partition")
     parent.add_argument("--cluster-account", dest="cluster_account", default=None,
                         help="the account to charge")
+    parent.add_argument("--cluster-interface", dest="cluster_interface", default=None,
+                        help="the network interface the scheduler and the workers bind to, e.g. "
+                             "ib0, eth0, or lo on one machine (default: the node's own address; "
+                             "docs/scaling.md)")
     parent.add_argument("--dry-run", dest="dry_run", action="store_true",
                         help="with --cluster: print the job script it would submit, and stop")
     return parent
@@ -192,7 +196,8 @@ def cluster_spec(args) -> dict | None:
     """The batch-job cluster the options ask for (checked), or None."""
     from ..jobs import cluster
     given = [k for k in ("cluster_jobs", "cluster_cores", "cluster_memory", "cluster_walltime",
-                         "cluster_queue", "cluster_account") if getattr(args, k) is not None]
+                         "cluster_queue", "cluster_account", "cluster_interface")
+             if getattr(args, k) is not None]
     if args.cluster is None:
         if given:
             raise InputError(given[0], getattr(args, given[0]), "needs --cluster slurm or pbs")
@@ -208,7 +213,9 @@ def cluster_spec(args) -> dict | None:
     whole("cluster_cores", args.cluster_cores)
     cluster.jobqueue()                       # refused here, with how to install it
     spec = {**cluster.CLUSTER_DEFAULTS, "kind": args.cluster}
-    for key in ("jobs", "cores", "memory", "walltime", "queue", "account"):
+    if args.cluster_interface is not None:
+        cluster.check_interface(args.cluster_interface)
+    for key in ("jobs", "cores", "memory", "walltime", "queue", "account", "interface"):
         value = getattr(args, f"cluster_{key}")
         if value is not None:
             spec[key] = value

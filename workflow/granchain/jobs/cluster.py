@@ -102,10 +102,52 @@ def jobqueue():
     return dask_jobqueue
 
 
+def check_interface(name: str) -> None:
+    """Refuse a network interface this machine does not have (the scheduler binds
+    to it here; the workers, on their nodes, to the interface of that name)."""
+    import psutil
+    have = sorted(psutil.net_if_addrs())
+    if name not in have:
+        raise InputError("cluster_interface", name, f"no such network interface here; this "
+                                                    f"machine has {', '.join(have)}")
+
+
+def worker_megabytes(spec: dict) -> float:
+    """The memory each worker of a batch cluster has, in MB: a job's memory
+    shared by its worker processes, one per core (``batch_cluster``)."""
+    from dask.utils import parse_bytes
+    try:
+        total = parse_bytes(str(spec["memory"]))
+    except ValueError:
+        raise InputError("cluster_memory", spec["memory"], "expected an amount of memory, "
+                                                           "e.g. 4GB or 500MB") from None
+    return total / int(spec["cores"]) / 1e6
+
+
+def check_memory(spec: dict, tasks) -> None:
+    """Refuse, before any job is submitted, a scene that needs more memory than
+    a worker of the batch cluster ``spec`` has (``costs.megabytes``: its
+    prediction); ``tasks``: (key, predicted MB) pairs."""
+    have = worker_megabytes(spec)
+    for key, need in tasks:
+        if need > have:
+            raise InputError("cluster_memory", spec["memory"],
+                             f"gives each of a job's {spec['cores']} workers {have:.0f} MB, and "
+                             f"scene {key} needs about {need:.0f} MB; give more memory, or "
+                             "fewer cores a job")
+
+
+def batch_job() -> str | None:
+    """The batch job this process runs in (SLURM's or PBS's job id), or None."""
+    return os.environ.get("SLURM_JOB_ID") or os.environ.get("PBS_JOBID") or None
+
+
 def batch_cluster(kind: str, cores: int, memory: str, walltime: str, queue: str | None = None,
-                  account: str | None = None, directives=(), python: str | None = None):
+                  account: str | None = None, directives=(), python: str | None = None,
+                  interface: str | None = None):
     """A dask-jobqueue cluster of ``kind``: each job one worker process per core,
-    one thread each (a scene's slot), ``memory`` shared between them."""
+    one thread each (a scene's slot), ``memory`` shared between them;
+    ``interface`` the network interface the scheduler and workers bind to."""
     if kind not in KINDS:
         raise InputError("cluster", kind, f"expected one of {', '.join(KINDS)}")
     jq = jobqueue()
@@ -119,6 +161,8 @@ def batch_cluster(kind: str, cores: int, memory: str, walltime: str, queue: str 
         options["account"] = account
     if python:
         options["python"] = python
+    if interface:
+        options["interface"] = interface
     return cls(**options)
 
 

@@ -1,6 +1,6 @@
 """What a scene is predicted to cost, in seconds of one core: the task
 runner's priorities (costliest first), its batches of small scenes and its
-ETA all read it.
+ETA all read it; and the memory it needs, which a batch job's worker must have.
 
 A scene's cost is a fixed part (planning, the analysis of its probes, its
 files) and its engines' work in atom-steps at their throughputs. The figures
@@ -35,3 +35,22 @@ def seconds(plan, rate: float = RATE_REFERENCE) -> float:
     work = atom_steps(plan)
     fixed = SCENE_S + (LAMMPS_SCENE_S if work["lammps"] else 0.0)
     return fixed + work["reference"] / rate + work["lammps"] / RATE_LAMMPS
+
+
+BASE_MB = 180.0             # a worker's own: Python, NumPy, numba's kernels, the engines
+FRAME_COPIES = 2.0          # a trajectory's frames are held twice as they are written (measured)
+
+
+def megabytes(plan) -> float:
+    """The predicted peak memory of a worker running the scene of ``plan``, in MB
+    (1e6 bytes): its own, the chain's state, the probes' series (velocity,
+    displacement, force, the sensors' neighbours), the whole-chain snapshots and,
+    twice over, the trajectory's frames (velocity and displacement, float64).
+    Measured on 1e5 grains, reference alone: 226 MB with 32 snapshots, 528 MB
+    with 100 frames besides."""
+    n = plan.statics.grains
+    sc = plan.schedule
+    whole = (len(sc.snapshot_steps) + FRAME_COPIES * len(sc.frame_steps)) * n * 16
+    samples = plan.steps // plan.budget.sample_every + 1
+    probes = samples * len(sc.probe_grains) * 8 * 6
+    return BASE_MB + (whole + probes + n * 8 * 40) / 1e6

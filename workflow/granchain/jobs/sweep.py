@@ -30,7 +30,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import columns, costs, run as one_run, tasks
+from . import cluster, columns, costs, run as one_run, tasks
 from .. import record, store
 from ..analysis.series import QUANTITIES
 from ..model.layout import layout
@@ -94,7 +94,9 @@ def _entry(scene: Scene, k: str, rec: record.RunRecord | None, state: str,
            worker: str | None = None) -> dict:
     """A scene's index entry, JSON-ready (``store.plain``): made once, in the worker."""
     return store.plain({"key": k, "inputs": scene.inputs(), "status": rec.status if rec else state,
-            "source": state, "worker": worker, "error": rec.message if rec else None,
+            "source": state, "worker": worker,
+            "job": cluster.batch_job() if state == "computed" else None,
+            "error": rec.message if rec else None,
             "seconds": rec.timings.get("total_s") if rec else None,
             "exponents": rec.exponents if rec else None,
             "measures": rec.measures if rec else None,
@@ -114,6 +116,13 @@ def task(scene: Scene | one_run.Prepared) -> tasks.Task:
     prepared = scene if isinstance(scene, one_run.Prepared) else one_run.prepare(scene)
     return tasks.Task(key(prepared), _label(prepared.scene), costs.seconds(prepared.plan),
                       prepared.scene)
+
+
+def check_memory(spec: dict, scenes) -> None:
+    """Refuse a sweep whose batch-job workers (``spec``) are too small for one of
+    its ``scenes`` (``cluster.check_memory``), before any job is submitted."""
+    prepared = [s if isinstance(s, one_run.Prepared) else one_run.prepare(s) for s in scenes]
+    cluster.check_memory(spec, [(key(p), costs.megabytes(p.plan)) for p in prepared])
 
 
 class SweepJob(tasks.Job):
@@ -275,6 +284,8 @@ def run(scenes: list[Scene | one_run.Prepared], out, jobs: int | None = None, qu
     out = store.check_writable(out, index=INDEX_JSON)
     # every scene checked, planned and keyed: bad input is refused before any runs
     todo = [task(s) for s in scenes]
+    if cluster is not None:
+        check_memory(cluster, scenes)
     entries = tasks.run(SweepJob(plots, deck_files, animate), todo, out, jobs=jobs, scheduler=scheduler,
                         cluster_spec=cluster, quiet=quiet, stream=stream)
     return SweepResult(out, [entries[k] for k in dict.fromkeys(t.key for t in todo)])

@@ -243,8 +243,10 @@ def run(job: Job, tasks: list[Task], out: Path, jobs: int | None = None,
                         batch = futures[fut]
                         try:
                             got = fut.result()
-                        except KilledWorker as exc:   # what the dead workers published stays
-                            why = f"its worker died {cluster.RETRIES + 1} times: {exc}"
+                        except KilledWorker:   # what the dead workers published stays
+                            why = (f"its worker died {cluster.RETRIES + 1} times (out of "
+                                   "memory, or its batch job ended: cancelled, or past its "
+                                   "wall time)")
                             got = [stored(job, t, scenes / t.key, "shared")[0]
                                    or job.failed(t, why) for t in batch]
                         except Exception as exc:   # the task could not run at all

@@ -1,0 +1,144 @@
+"""Sweeps through a real SLURM (one node: ``scripts/local-slurm start``).
+
+Each test runs ``granchain sweep --cluster slurm`` as a user would, in its own
+process, with the scheduler and the workers on the loopback interface
+(``--cluster-interface lo``): the jobs are submitted with sbatch, their
+workers start under slurmd, and every scene's index entry names the job that
+computed it. A job cancelled with scancel while it computes loses nothing:
+its scene is retried in another job. The job script ``--dry-run`` prints is
+the one sbatch was given (as SLURM stored it), but for the scheduler's
+address, which is the running cluster's. A scene that needs more memory than
+a job's worker has is refused on one line before any job is submitted.
+"""
+
+import json
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from granchain import verify
+
+# one SLURM node for the tier: its tests run one after the other, on one pytest worker
+pytestmark = pytest.mark.xdist_group("slurm")
+
+GRANCHAIN = [sys.executable, "-m", "granchain"]
+ON_LOOPBACK = ["--cluster", "slurm", "--cluster-interface", "lo", "--cluster-cores", "1",
+               "--cluster-memory", "1GB", "--cluster-walltime", "00:10:00"]
+
+
+def sweep(out, *options, timeout=150, check=True):
+    res = subprocess.run([*GRANCHAIN, "sweep", "--out", str(out), "--quiet", *ON_LOOPBACK,
+                          *options], capture_output=True, text=True, timeout=timeout,
+                         cwd=Path(out).parent)       # where the jobs write slurm-JOBID.out
+    if check:
+        assert res.returncode == 0, res.stderr[-2000:]
+    return res
+
+
+def entries(out) -> list[dict]:
+    return json.loads((Path(out) / "sweep.json").read_text())["scenes"]
+
+
+def slurm_jobs() -> list[str]:
+    out = subprocess.run(["squeue", "-h", "-o", "%i %T"], capture_output=True, text=True,
+                         timeout=20).stdout.split("\n")
+    return [line.split()[0] for line in out if line.endswith("RUNNING")]
+
+
+def test_a_sweep_computes_every_scene_in_slurm_jobs(slurm, tmp_path):
+    out = tmp_path / "sweep"
+    sweep(out, "--cluster-jobs", "2", "--grains", "40", "--gravity", "0", "--engine",
+          "reference", "--v-impulse", "0.01,0.02,0.03,0.04,0.05,0.06,0.07,0.08")
+    found = entries(out)
+    assert len(found) == 8 and all(e["status"] == "ok" for e in found)
+    jobs = {e["job"] for e in found}
+    assert None not in jobs and 1 <= len(jobs) <= 2 and all(j.isdigit() for j in jobs)
+    assert all(e["worker"].startswith("tcp://127.0.0.1:") for e in found)   # on loopback
+    report = verify.check(out)
+    assert report.found == [] and report.runs == 8
+    assert slurm_jobs() == []                     # the sweep's jobs end with it
+    assert all((tmp_path / f"slurm-{j}.out").exists() for j in jobs)   # its log, where sweep ran
+
+
+def test_a_cancelled_job_loses_no_scene(slurm, tmp_path):
+    out = tmp_path / "sweep"
+    # scenes of ~2 s each (6000 grains, reference): one a task, both jobs busy
+    proc = subprocess.Popen([*GRANCHAIN, "sweep", "--out", str(out), "--quiet", *ON_LOOPBACK,
+                             "--cluster-jobs", "2", "--grains", "6000", "--engine", "reference",
+                             "--v-impulse", "0.01,0.012,0.014,0.016,0.018,0.02,0.022,0.024"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + 90
+        scenes = out / "scenes"
+        while time.monotonic() < deadline:
+            running = slurm_jobs()
+            done = [p for p in scenes.iterdir() if not p.name.startswith(".")] \
+                if scenes.is_dir() else []
+            if len(running) == 2 and done:
+                break
+            time.sleep(0.2)
+        else:
+            pytest.fail("the sweep's two jobs never ran together")
+        victim = running[0]
+        before = {p.name for p in scenes.iterdir() if not p.name.startswith(".")}
+        subprocess.run(["scancel", victim], check=True, timeout=20)
+        cancelled_at = time.time()
+        stdout, stderr = proc.communicate(timeout=150)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stderr[-2000:]
+    found = entries(out)
+    assert len(found) == 8 and all(e["status"] == "ok" for e in found), stderr[-2000:]
+    by_victim = [e for e in found if e["job"] == victim]
+    assert all(e["key"] in before or (scenes / e["key"]).stat().st_mtime <= cancelled_at
+               for e in by_victim)                # it published nothing after its end
+    after = [e for e in found if e["key"] not in before]
+    assert after and all(e["job"] != victim for e in after)
+    assert len(after) + len(before) == 8          # no scene lost
+    assert verify.check(out).found == []
+
+
+def test_the_dry_run_script_is_the_one_submitted(slurm, tmp_path):
+    printed = sweep(tmp_path / "dry", "--cluster-jobs", "1", "--grains", "40", "--engine",
+                    "reference", "--dry-run").stdout
+    out = tmp_path / "sweep"
+    proc = subprocess.Popen([*GRANCHAIN, "sweep", "--out", str(out), "--quiet", *ON_LOOPBACK,
+                             "--cluster-jobs", "1", "--grains", "6000", "--engine", "reference",
+                             "--v-impulse", "0.01,0.02"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    try:
+        deadline, jobs = time.monotonic() + 60, []
+        while time.monotonic() < deadline and not jobs:
+            jobs = slurm_jobs()
+            time.sleep(0.2)
+        assert jobs, "no job was submitted"
+        submitted = subprocess.run(["scontrol", "write", "batch_script", jobs[0], "-"],
+                                   capture_output=True, text=True, timeout=20, check=True).stdout
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, stderr[-2000:]
+
+    def same(script):      # but the running scheduler's address and the worker's name
+        script = re.sub(r"tcp://127\.0\.0\.1:\d+", "tcp://127.0.0.1:PORT", script)
+        return re.sub(r"--name \S+", "--name NAME", script).strip()
+    assert same(printed) == same(submitted)
+    assert "--interface lo" in printed and "#SBATCH --mem=954M" in printed
+
+
+def test_a_scene_too_big_for_a_worker_is_refused_on_one_line(slurm, tmp_path):
+    res = sweep(tmp_path / "sweep", "--cluster-jobs", "1", "--cluster-memory", "400MB",
+                "--grains", "100000", "--duration", "20", "--trajectory", "200",
+                "--engine", "reference", check=False, timeout=60)
+    assert res.returncode == 2
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--cluster-memory" in lines[0] and "needs about" in lines[0]
+    assert "Traceback" not in res.stderr and not (tmp_path / "sweep").exists()
+    assert slurm_jobs() == []                     # nothing was submitted
