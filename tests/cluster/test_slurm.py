@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from granchain import verify
+from granchain import store, verify
 
 # one SLURM node for the tier: its tests run one after the other, on one pytest worker
 pytestmark = pytest.mark.xdist_group("slurm")
@@ -64,43 +64,59 @@ def test_a_sweep_computes_every_scene_in_slurm_jobs(slurm, tmp_path):
     assert all((tmp_path / f"slurm-{j}.out").exists() for j in jobs)   # its log, where sweep ran
 
 
+def computing(claims: Path) -> dict[str, str]:
+    """The scenes being computed this moment, each with the SLURM job computing it:
+    a scene's claim (``.claims/KEY``) is a flock held by the worker process, which
+    /proc/locks names, and whose environment names its job (this node's)."""
+    inodes = {c.stat().st_ino: c.name for c in claims.iterdir()} if claims.is_dir() else {}
+    out = {}
+    for line in Path("/proc/locks").read_text().splitlines():
+        fields = line.split()
+        if len(fields) < 6 or fields[1] != "FLOCK":
+            continue
+        pid, inode = fields[4], int(fields[5].split(":")[-1])
+        if inode in inodes:
+            try:
+                env = Path(f"/proc/{pid}/environ").read_bytes().split(b"\0")
+            except OSError:
+                continue
+            jobs = [e.split(b"=", 1)[1].decode() for e in env if e.startswith(b"SLURM_JOB_ID=")]
+            if jobs:
+                out[inodes[inode]] = jobs[0]
+    return out
+
+
 def test_a_cancelled_job_loses_no_scene(slurm, tmp_path):
     out = tmp_path / "sweep"
-    # scenes of ~2 s each (6000 grains, reference): one a task, both jobs busy
+    # scenes of ~4 s each (8000 grains, reference): one a task, both jobs busy
     proc = subprocess.Popen([*GRANCHAIN, "sweep", "--out", str(out), "--quiet", *ON_LOOPBACK,
-                             "--cluster-jobs", "2", "--grains", "6000", "--engine", "reference",
+                             "--cluster-jobs", "2", "--grains", "8000", "--engine", "reference",
                              "--v-impulse", "0.01,0.012,0.014,0.016,0.018,0.02,0.022,0.024"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             cwd=tmp_path)
     try:
         deadline = time.monotonic() + 90
-        scenes = out / "scenes"
+        claims = out / "scenes" / store.CLAIMS
         while time.monotonic() < deadline:
-            running = slurm_jobs()
-            done = [p for p in scenes.iterdir() if not p.name.startswith(".")] \
-                if scenes.is_dir() else []
-            if len(running) == 2 and done:
+            busy = computing(claims)
+            if len(set(busy.values())) == 2:          # both jobs mid-scene
                 break
-            time.sleep(0.2)
+            time.sleep(0.1)
         else:
-            pytest.fail("the sweep's two jobs never ran together")
-        victim = running[0]
-        before = {p.name for p in scenes.iterdir() if not p.name.startswith(".")}
+            pytest.fail("the sweep's two jobs never computed together")
+        # the job whose scene started last: it is far from done when it is cancelled
+        scene = max(busy, key=lambda k: (claims / k).stat().st_mtime)
+        victim = busy[scene]
         subprocess.run(["scancel", victim], check=True, timeout=20)
-        cancelled_at = time.time()
         stdout, stderr = proc.communicate(timeout=150)
     finally:
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 0, stderr[-2000:]
-    found = entries(out)
-    assert len(found) == 8 and all(e["status"] == "ok" for e in found), stderr[-2000:]
-    by_victim = [e for e in found if e["job"] == victim]
-    assert all(e["key"] in before or (scenes / e["key"]).stat().st_mtime <= cancelled_at
-               for e in by_victim)                # it published nothing after its end
-    after = [e for e in found if e["key"] not in before]
-    assert after and all(e["job"] != victim for e in after)
-    assert len(after) + len(before) == 8          # no scene lost
+    found = {e["key"]: e for e in entries(out)}
+    assert len(found) == 8 and all(e["status"] == "ok" for e in found.values()), stderr[-2000:]
+    # the scene the cancelled job was computing was computed again, in another job
+    assert found[scene]["job"] not in (None, victim)
     assert verify.check(out).found == []
 
 
