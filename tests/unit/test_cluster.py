@@ -28,11 +28,16 @@ def test_batch_job_options_are_checked_before_anything_runs(capsys, monkeypatch)
 def test_a_worker_gets_its_share_of_a_jobs_memory_and_big_scenes_are_refused():
     import pytest
     from granchain.errors import InputError
+    from granchain.jobs import costs, run, sweep
+    from granchain.model.scene import Scene
     spec = {"memory": "2GB", "cores": 4}
     assert cluster.worker_megabytes(spec) == 500.0
-    cluster.check_memory(spec, [("a", 499.0)])
-    with pytest.raises(InputError, match="scene b needs about 501 MB"):
-        cluster.check_memory(spec, [("a", 10.0), ("b", 501.0)])
+    assert "scene b needs about 501 MB" in str(cluster.too_small(spec, "b", 501.0))
+    small, big = (run.prepare(Scene(grains=g, engine="reference")) for g in (40, 100_000))
+    need = costs.megabytes(big.plan)
+    sweep.check_memory({"memory": f"{need * 1e6 + 1:.0f}", "cores": 1}, [small, big])
+    with pytest.raises(InputError, match=f"scene {sweep.key(big)} needs about {need:.0f} MB"):
+        sweep.check_memory({"memory": f"{need * 1e6 - 1:.0f}", "cores": 1}, [small, big])
     with pytest.raises(InputError, match="an amount of memory"):
         cluster.worker_megabytes({"memory": "lots", "cores": 1})
 

@@ -10,6 +10,7 @@ their spacing squared), and the total momentum of a chain without gravity
 or floor contact is the impulse's until the front reaches the floor.
 """
 
+import contextlib
 import dataclasses
 import json
 
@@ -173,19 +174,11 @@ def test_an_mp4_is_written_where_ffmpeg_is_found(runs, tmp_path, monkeypatch):
 def test_the_animate_command_refuses_bad_options_on_one_line(runs, args, option, capsys, tmp_path,
                                                              monkeypatch):
     monkeypatch.chdir(tmp_path)
-    with pytest.raises(SystemExit) if option == "--quantity" else _no_raise():
+    with pytest.raises(SystemExit) if option == "--quantity" else contextlib.nullcontext():
         code = cli.main(["animate", str(runs["kept"]), *args])
         assert code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) >= 1 and option in err[-1] and "Traceback" not in "".join(err)
-
-
-class _no_raise:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
 
 
 def test_commands_write_outside_the_run_folder_only(runs, tmp_path, capsys, monkeypatch):

@@ -321,13 +321,19 @@ def damping_record(plan) -> dict:
     return out
 
 
+def unit_names(plan) -> dict:
+    """The name of the outputs' unit of time, velocity, length and force: SI for
+    a physical scene, the run's program units otherwise."""
+    si = plan.statics.units.system == "si"
+    return {"time": "s" if si else "program time", "velocity": "m/s" if si else "program velocity",
+            "length": "m" if si else "program length", "force": "N" if si else "program force"}
+
+
 def units_record(plan) -> dict:
     """The unit of every output (``scene.json`` ``units``): SI for a physical
     scene, the run's program units otherwise, with their scales."""
     u = plan.statics.units
-    si = u.system == "si"
-    unit = {"time": "s" if si else "program time", "velocity": "m/s" if si else "program velocity",
-            "length": "m" if si else "program length", "force": "N" if si else "program force"}
+    unit = unit_names(plan)
     return {**u.record(),
             "derived": "the run's own units above (scene.json derived: steps, time step, overlaps)",
             "columns": {

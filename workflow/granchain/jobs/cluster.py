@@ -124,17 +124,13 @@ def worker_megabytes(spec: dict) -> float:
     return total / int(spec["cores"]) / 1e6
 
 
-def check_memory(spec: dict, tasks) -> None:
-    """Refuse, before any job is submitted, a scene that needs more memory than
-    a worker of the batch cluster ``spec`` has (``costs.megabytes``: its
-    prediction); ``tasks``: (key, predicted MB) pairs."""
-    have = worker_megabytes(spec)
-    for key, need in tasks:
-        if need > have:
-            raise InputError("cluster_memory", spec["memory"],
-                             f"gives each of a job's {spec['cores']} workers {have:.0f} MB, and "
-                             f"scene {key} needs about {need:.0f} MB; give more memory, or "
-                             "fewer cores a job")
+def too_small(spec: dict, scene: str, need: float) -> InputError:
+    """The refusal of a batch cluster ``spec`` whose workers have less memory
+    than the ``need`` (MB, ``costs.megabytes``) of the scene named ``scene``."""
+    return InputError("cluster_memory", spec["memory"],
+                      f"gives each of a job's {spec['cores']} workers "
+                      f"{worker_megabytes(spec):.0f} MB, and scene {scene} needs about "
+                      f"{need:.0f} MB; give more memory, or fewer cores a job")
 
 
 def batch_job() -> str | None:

@@ -118,11 +118,15 @@ def task(scene: Scene | one_run.Prepared) -> tasks.Task:
                       prepared.scene)
 
 
-def check_memory(spec: dict, scenes) -> None:
-    """Refuse a sweep whose batch-job workers (``spec``) are too small for one of
-    its ``scenes`` (``cluster.check_memory``), before any job is submitted."""
-    prepared = [s if isinstance(s, one_run.Prepared) else one_run.prepare(s) for s in scenes]
-    cluster.check_memory(spec, [(key(p), costs.megabytes(p.plan)) for p in prepared])
+def check_memory(spec: dict, scenes: list[one_run.Prepared]) -> None:
+    """Refuse, before any job is submitted, a sweep whose batch-job workers
+    (``spec``) have less memory than one of its prepared ``scenes`` is
+    predicted to need (``costs.megabytes``)."""
+    have = cluster.worker_megabytes(spec)
+    for p in scenes:
+        need = costs.megabytes(p.plan)
+        if need > have:
+            raise cluster.too_small(spec, key(p), need)
 
 
 class SweepJob(tasks.Job):
@@ -283,9 +287,10 @@ def run(scenes: list[Scene | one_run.Prepared], out, jobs: int | None = None, qu
     as it is. ``scenes`` may be prepared already (``run.prepare``)."""
     out = store.check_writable(out, index=INDEX_JSON)
     # every scene checked, planned and keyed: bad input is refused before any runs
-    todo = [task(s) for s in scenes]
+    prepared = [s if isinstance(s, one_run.Prepared) else one_run.prepare(s) for s in scenes]
+    todo = [task(p) for p in prepared]
     if cluster is not None:
-        check_memory(cluster, scenes)
+        check_memory(cluster, prepared)
     entries = tasks.run(SweepJob(plots, deck_files, animate), todo, out, jobs=jobs, scheduler=scheduler,
                         cluster_spec=cluster, quiet=quiet, stream=stream)
     return SweepResult(out, [entries[k] for k in dict.fromkeys(t.key for t in todo)])

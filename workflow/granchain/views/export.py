@@ -85,7 +85,7 @@ import numpy as np
 from .. import store
 from ..version import __version__
 from ..errors import InputError
-from .frames import Frames, load, target
+from .frames import Frames, diameters as grain_diameters, load, target, timestep
 
 FORMATS = ("extxyz", "lammps-dump", "netcdf")
 SUFFIXES = {"extxyz": ".extxyz", "lammps-dump": ".dump", "netcdf": ".nc"}
@@ -113,10 +113,7 @@ def check_format(fmt: str) -> str:
 
 def diameters(frames: Frames) -> np.ndarray:
     """Each grain's diameter (N,) in the run's output units."""
-    st = frames.plan.statics
-    d = np.asarray(st.diameters, float) if st.diameters is not None else \
-        np.full(st.grains, float(frames.plan.scene.diameter))
-    return d * st.units.length if frames.si else d
+    return grain_diameters(frames.plan)
 
 
 def positions(frames: Frames) -> np.ndarray:
@@ -154,8 +151,7 @@ def steps(frames: Frames) -> np.ndarray:
     """Each frame's step number (F,): time / dt, dt in the run's output units.
     The frames were taken at whole steps; a time off the step grid means the
     scene plans differently now than when it ran, and is refused."""
-    st = frames.plan.statics
-    dt = frames.plan.dt * st.units.time if frames.si else frames.plan.dt
+    dt = timestep(frames.plan)
     exact = np.asarray(frames.time, float) / dt
     whole = np.rint(exact)
     off = np.abs(exact - whole)
@@ -290,7 +286,7 @@ def dataset(frames: Frames):
     attrs = {"title": TITLE, "source": frames.source, "p": float(pl.scene.p),
              "grains": int(st.grains), "first_grain": int(st.first_grain),
              "unit_system": st.units.system,
-             "dt": float(pl.dt * st.units.time if frames.si else pl.dt),
+             "dt": timestep(pl),
              "dt_units": u["time"], "granchain_version": __version__}
     return xr.Dataset(data, coords=coords, attrs=attrs)
 

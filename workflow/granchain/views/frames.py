@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -46,10 +45,6 @@ class Frames:
     @property
     def count(self) -> int:
         return len(self.time)
-
-    @cached_property
-    def si(self) -> bool:
-        return self.plan.statics.units.system == "si"
 
     def quantity(self, name: str) -> np.ndarray:
         """``velocity`` or ``displacement`` (F, N); a clear error where the file lacks it."""
@@ -109,22 +104,37 @@ def run_plan(folder: Path) -> Plan:
     return make_plan(from_inputs(inputs))
 
 
-def rest_positions(pl: Plan) -> np.ndarray:
-    """The integrated grains' centres at t = 0 (N,), positive downward from the
-    first one's, in the run's output units: diameters less the overlaps."""
+def output_units(pl: Plan, values, unit: str):
+    """``values`` in the run's units, in its output units (SI for a physical scene)."""
+    st = pl.statics
+    return values * getattr(st.units, unit) if st.units.system == "si" else values
+
+
+def diameters(pl: Plan) -> np.ndarray:
+    """The integrated grains' diameters (N,), in the run's output units."""
     st = pl.statics
     d = np.asarray(st.diameters, float) if st.diameters is not None else \
         np.full(st.grains, float(pl.scene.diameter))
-    steps = 0.5 * (d[:-1] + d[1:]) - np.asarray(st.start, float)[:len(d) - 1]
-    z = np.concatenate([[0.0], np.cumsum(steps)])
-    return z * st.units.length if st.units.system == "si" else z
+    return output_units(pl, d, "length")
+
+
+def rest_positions(pl: Plan) -> np.ndarray:
+    """The integrated grains' centres at t = 0 (N,), positive downward from the
+    first one's, in the run's output units: diameters less the overlaps."""
+    d = diameters(pl)
+    start = output_units(pl, np.asarray(pl.statics.start, float), "length")
+    return np.concatenate([[0.0], np.cumsum(0.5 * (d[:-1] + d[1:]) - start[:len(d) - 1])])
+
+
+def timestep(pl: Plan) -> float:
+    """The run's time step in its output units."""
+    return float(output_units(pl, pl.dt, "time"))
 
 
 def units(pl: Plan) -> dict:
-    """The names of the run's output units (as ``record.units_record`` gives them)."""
-    si = pl.statics.units.system == "si"
-    return {"time": "s" if si else "program time", "velocity": "m/s" if si else "program velocity",
-            "length": "m" if si else "program length"}
+    """The names of the run's output units of time, velocity and length."""
+    names = record.unit_names(pl)
+    return {k: names[k] for k in ("time", "velocity", "length")}
 
 
 def from_trajectory(traj, pl: Plan) -> Frames:

@@ -20,7 +20,7 @@ import numpy as np
 
 from .. import plots, record
 from ..model import theory
-from .frames import Frames, load, run_plan, units as unit_names
+from .frames import Frames, load, output_units, run_plan, units as unit_names
 
 LONG_CHAIN = 200       # grains from which depth is drawn on a log axis
 PROBES = record.RUN_FILES["probes"]
@@ -30,10 +30,10 @@ def theory_front(pl, depth: np.ndarray) -> np.ndarray:
     """Theory's arrival time of the leading front at each ``depth`` (grain
     numbers, interpolated between grains), in the run's output units
     (``model.travel.Travel``)."""
-    st = pl.statics
     arrivals = pl.travel.arrival_times()
-    t = np.interp(np.asarray(depth, float) - st.first_grain, np.arange(len(arrivals)), arrivals)
-    return t * st.units.time if st.units.system == "si" else t
+    t = np.interp(np.asarray(depth, float) - pl.statics.first_grain, np.arange(len(arrivals)),
+                  arrivals)
+    return output_units(pl, t, "time")
 
 
 def front_label(pl) -> str:
