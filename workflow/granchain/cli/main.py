@@ -80,12 +80,33 @@ def main(argv=None) -> int:
             print(refusal(as_given(args, exc)), file=sys.stderr)
             return 2
     except KeyboardInterrupt:
-        print("granchain: interrupted; earlier results are untouched", file=sys.stderr)
-        return 130
-    except OSError as exc:     # a full disk, a read-only folder, no locks: the path and why
-        from .. import store
+        return _interrupted()
+    except Exception as exc:
+        if _caused_by_an_interrupt(exc):
+            return _interrupted()
+        if not isinstance(exc, OSError):
+            raise
+        from .. import store   # a full disk, a read-only folder, no locks: the path and why
         print(f"granchain: {store.failure(exc)}", file=sys.stderr)
         return 1
+
+
+def _interrupted() -> int:
+    print("granchain: interrupted; earlier results are untouched", file=sys.stderr)
+    return 130
+
+
+def _caused_by_an_interrupt(exc: BaseException) -> bool:
+    """Whether a Ctrl-C is among the causes of ``exc``: one that lands while an
+    extension module initialises (an import made while LAMMPS runs) comes out
+    as that import's ImportError."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False
 
 
 def entry() -> None:
