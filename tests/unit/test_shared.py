@@ -299,3 +299,18 @@ def test_the_committed_shared_results_are_intact_in_a_clone(tmp_path):
         pytest.skip("no results folder has a shared.json yet")
     found = {str(f.relative_to(copy)): verify.check(f).found for f in folders}
     assert {k: v for k, v in found.items() if v} == {}
+
+
+def test_a_folder_shared_meanwhile_is_restated_when_rewritten(tmp_path):
+    """Whether a folder is shared is read from the folder each time: one that a
+    process saw unshared, then shared, is restated when a job writes it again."""
+    from granchain import record
+    folder = tmp_path / "run"
+    folder.mkdir()
+    (folder / "record.json").write_text("{}\n")
+    assert not record.is_shared(folder) and not record.restate(folder)
+    shared.share(folder, record.written_by())
+    (folder / "record.json").write_text('{"rewritten": true}\n')
+    assert record.is_shared(folder) and record.restate(folder)
+    kept = json.loads((folder / store.SHARED).read_text())["kept"]
+    assert kept["record.json"] == store.manifest.file_entry(folder / "record.json")

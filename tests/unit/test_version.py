@@ -42,3 +42,21 @@ def test_record_json_keeps_its_keys_and_adds_the_citation(tmp_path):
     assert doc["cite"]["reproduces"]["doi"] == "10.1103/PhysRevE.63.061310"
     rec.write(tmp_path)
     assert record.RunRecord.load(tmp_path) == rec      # load reads what it knows, as before
+
+
+def test_git_is_asked_for_the_commit_once_per_process(monkeypatch):
+    """A sweep's every scene records the commit: git runs for the first alone."""
+    import subprocess
+    calls = []
+    real = subprocess.run
+
+    def counted(*args, **kwargs):
+        calls.append(args[0])
+        return real(*args, **kwargs)
+
+    record.git_commit.cache_clear()
+    monkeypatch.setattr(subprocess, "run", counted)
+    first = record.git_commit()
+    asked = len(calls)
+    assert [record.git_commit() for _ in range(3)] == [first] * 3
+    assert len(calls) == asked and all(c[0] == "git" for c in calls)

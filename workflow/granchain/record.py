@@ -237,7 +237,6 @@ def derived(plan, lay) -> dict:
 
 # -- provenance -----------------------------------------------------------------
 
-@functools.lru_cache(maxsize=1)
 def is_shared(folder) -> bool:
     """Whether ``folder`` is a shared results folder (``store.shared``: it has a shared.json)."""
     return (Path(folder) / store.SHARED).is_file()
@@ -261,6 +260,7 @@ def written_by() -> dict:
     return {"granchain": __version__, "git_commit": git_commit()}
 
 
+@functools.lru_cache(maxsize=1)
 def git_commit() -> str | None:
     """The commit of the code that runs (``-dirty`` with uncommitted changes), if in git;
     asked of git once per process (the code a process runs is the one it imported)."""
