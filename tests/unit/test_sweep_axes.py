@@ -178,3 +178,23 @@ def test_the_command_line_and_the_library_build_one_study():
     assert dict(cli.fields) == dict(lib.fields) and cli.scene is None and cli.set == ()
     assert [p.scene for p in cli.scenes()] == [p.scene for p in lib.scenes()]
     assert [p.scene.v_impulse for p in lib.scenes()] == [0.1, 0.2]
+
+
+def test_a_long_wait_for_the_scenes_plans_is_said_first(monkeypatch, granchain_cli, tmp_path):
+    """A study of TOLD_PLANNING scenes or more says how many it checks and plans
+    before it starts (each scene takes milliseconds, 10,000 about 25 s); a
+    smaller one, or --quiet, says nothing."""
+    from granchain.jobs import study
+    monkeypatch.setattr(study, "TOLD_PLANNING", 3)
+    told = []
+    three = study.Study.of(grains="30", v_impulse=[0.1, 0.2, 0.3], engine="reference")
+    assert len(three.scenes(told.append)) == 3
+    assert told == ["checking and planning 3 scenes"]
+    two = study.Study.of(grains="30", v_impulse=[0.1, 0.2], engine="reference")
+    assert len(two.scenes(told.append)) == 2 and len(told) == 1
+    monkeypatch.setattr(sweep, "run", lambda *a, **k: (_ for _ in ()).throw(KeyboardInterrupt))
+    for quiet, said in ((False, "granchain: checking and planning 3 scenes\n"), (True, "")):
+        res = granchain_cli("sweep", "--grains", "30", "--v-impulse", "0.1,0.2,0.3", "--engine",
+                            "reference", *(["--quiet"] if quiet else []), "--out", str(tmp_path / "s"))
+        assert res.returncode == 130
+        assert res.stderr.startswith(said + "granchain: interrupted;"), res.stderr

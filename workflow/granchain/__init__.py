@@ -22,6 +22,7 @@ The command line (``granchain --help``) is a thin layer over it.
 """
 
 import dataclasses
+import sys
 
 from .errors import EngineError, InputError, StabilityError
 from .model.plan import Plan, plan
@@ -157,7 +158,8 @@ def sweep(out, *, scene=None, set=(), materials=None, jobs: int | None = None,
     fields = {k: (str(v) if k in AXES and not isinstance(v, (list, tuple)) else v)
               for k, v in axes.items()}
     study = Study.of(scene=scene, set=set, materials=materials, **fields)
-    sweeps.run(study.scenes(), out, jobs=jobs, quiet=quiet, scheduler=scheduler, cluster=spec,
+    told = None if quiet else (lambda message: print(f"granchain: {message}", file=sys.stderr))
+    sweeps.run(study.scenes(told), out, jobs=jobs, quiet=quiet, scheduler=scheduler, cluster=spec,
                plots=plots, deck_files=deck_files, animate=animate)
     return table.read(out)
 

@@ -378,8 +378,8 @@ def study_from_args(args):
 def sweep_from_args(args) -> list:
     """The sweep's scenes (``study_from_args``: every combination of its axes,
     the options' and ``--set``'s, built as ``run`` builds one scene), every one
-    checked and planned before any runs."""
-    return study_from_args(args).scenes()
+    checked and planned before any runs; a long wait for them is said first."""
+    return study_from_args(args).scenes(progress_printer(args))
 
 
 def whole(name: str, value, lo: int = 1, hi: int | None = None) -> None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 
 from . import axes as ax, run as one_run
 from ..errors import InputError
@@ -26,6 +27,7 @@ from ..model.scene import INTEGER_FIELDS
 AXES = ("p", "v_impulse", "grains", "gravity", "eta", "mass", "diameter", "timestep", "duration",
         "depth", "probes", "snapshots", "table_points", "tolerance", "samples_per_period",
         "crosscheck_tolerance", "precompression", "dissipation_time", "restitution")
+TOLD_PLANNING = 500    # scenes whose building, checks and plans (about 3 ms each) take a second or more
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,15 +57,19 @@ class Study:
         return {name: ax.parse_axis(name, value, name in INTEGER_FIELDS)
                 for name, value in self.fields if name in AXES}
 
-    def scenes(self) -> list[one_run.Prepared]:
+    def scenes(self, progress=None) -> list[one_run.Prepared]:
         """Every combination of the axes (and of ``set``'s values), each scene built,
-        checked and planned (``run.prepare``)."""
+        checked and planned (``run.prepare``); ``progress(message)`` is told first
+        when there are enough of them for that to take a second or more."""
         axes = self.axes()
         fixed = {name: value for name, value in self.fields if name not in AXES}
         sets = [ax.parse_set(text) for text in self.set]
         if sets and self.scene is None:
             raise InputError("--set", ax.path_text(sets[0][0]),
                              "reaches the fields of a scene file; give it with --scene")
+        count = math.prod(len(v) for v in [*axes.values(), *(values for _, values in sets)])
+        if progress is not None and count >= TOLD_PLANNING:
+            progress(f"checking and planning {count} scenes")
         out = []
         for combo in itertools.product(*axes.values(), *(values for _, values in sets)):
             point, edits = dict(zip(axes, combo)), combo[len(axes):]
