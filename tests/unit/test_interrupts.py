@@ -6,6 +6,7 @@ import dataclasses
 import importlib
 
 import pytest
+from interrupts import cut_short
 
 main = importlib.import_module("granchain.cli.main")   # the module; granchain.cli.main is its function
 
@@ -18,16 +19,6 @@ def _raising(exc):
     return run
 
 
-def _import_cut_short():
-    try:
-        try:
-            raise KeyboardInterrupt
-        except KeyboardInterrupt as ctrl_c:
-            raise ImportError("initialization failed") from ctrl_c
-    except ImportError as exc:
-        return exc
-
-
 def _chained_without_from():
     try:
         try:
@@ -38,7 +29,7 @@ def _chained_without_from():
         return exc
 
 
-@pytest.mark.parametrize("exc", [KeyboardInterrupt(), _import_cut_short(), _chained_without_from()],
+@pytest.mark.parametrize("exc", [KeyboardInterrupt(), cut_short(), _chained_without_from()],
                          ids=["itself", "an-import-it-cut-short", "an-error-raised-while-handling-it"])
 def test_a_ctrl_c_exits_130_with_one_line(exc, monkeypatch, capsys):
     monkeypatch.setitem(main.COMMANDS, "deck", dataclasses.replace(main.COMMANDS["deck"],
@@ -52,3 +43,4 @@ def test_an_error_no_interrupt_caused_is_not_taken_for_one(monkeypatch):
         main.COMMANDS["deck"], run=_raising(ImportError("a missing library"))))
     with pytest.raises(ImportError, match="a missing library"):
         main.main(["deck", "--out", "unused"])
+

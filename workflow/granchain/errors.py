@@ -39,3 +39,17 @@ class StabilityError(EngineError):
     def record(self) -> dict:
         return {"kind": "unstable", "engine": self.engine, "cause": self.cause, "step": self.step,
                 "suggested_timestep": self.suggested_timestep, "advice": self.advice}
+
+
+def interrupted(exc: BaseException) -> bool:
+    """Whether a Ctrl-C is among the causes of ``exc``: one that lands while an
+    extension module initialises (an import made while LAMMPS runs, or the
+    lammps module's own) comes out as that import's ImportError, and whatever
+    wraps it."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return True
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return False

@@ -8,7 +8,7 @@ import sys
 
 from .commands import COMMANDS
 from .options import SCENE_FIELDS, Parser, jobs_parent, quiet_parent, refusal, scene_parent
-from ..errors import InputError
+from ..errors import InputError, interrupted
 
 
 class _Version(argparse.Action):
@@ -67,13 +67,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if args.command is None:
-        parser.print_help()
-        return 2
-    cmd = COMMANDS[args.command]
     try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help()
+            return 2
+        cmd = COMMANDS[args.command]
         try:      # checks in prepare, and any an input meets only once the work reads it
             return cmd.run(args, cmd.prepare(args))
         except InputError as exc:
@@ -82,7 +82,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         return _interrupted()
     except Exception as exc:
-        if _caused_by_an_interrupt(exc):
+        if interrupted(exc):
             return _interrupted()
         if not isinstance(exc, OSError):
             raise
@@ -94,19 +94,6 @@ def main(argv=None) -> int:
 def _interrupted() -> int:
     print("granchain: interrupted; earlier results are untouched", file=sys.stderr)
     return 130
-
-
-def _caused_by_an_interrupt(exc: BaseException) -> bool:
-    """Whether a Ctrl-C is among the causes of ``exc``: one that lands while an
-    extension module initialises (an import made while LAMMPS runs) comes out
-    as that import's ImportError."""
-    seen = set()
-    while exc is not None and id(exc) not in seen:
-        if isinstance(exc, KeyboardInterrupt):
-            return True
-        seen.add(id(exc))
-        exc = exc.__cause__ or exc.__context__
-    return False
 
 
 def entry() -> None:

@@ -39,11 +39,14 @@ class Running:
         lines = deck.script(plan, self.folder, style, lay).splitlines()
         self.reader = dumps.SegmentReader(plan, self.folder)
         self.failure: EngineError | None = None
-        t0 = time.perf_counter()
+        self._t0, self.wall_s = time.perf_counter(), None
         self.session = Session(log=self.folder / LOG)
-        self.version = self.session.version()
-        self._t0, self.wall_s = t0, None
-        self.session.start(lines)
+        try:
+            self.version = self.session.version()
+            self.session.start(lines)
+        except BaseException:     # no caller's ``with`` holds it yet
+            self.close()
+            raise
 
     def __enter__(self):
         return self

@@ -27,7 +27,7 @@ import threading
 from pathlib import Path
 
 from . import imports, mpi
-from ...errors import EngineError
+from ...errors import EngineError, interrupted
 
 _module = None
 _one_at_a_time = threading.Lock()
@@ -47,6 +47,8 @@ def load_lammps():
     try:
         _module = imports.quietly("lammps")
     except (ImportError, OSError) as exc:
+        if interrupted(exc):
+            raise KeyboardInterrupt from exc
         raise EngineError(f"cannot load the LAMMPS Python module: {exc}; "
                           "install the package with its dependencies (lammps[mpi])") from exc
     return _module
@@ -70,9 +72,13 @@ class Session:
             self.lmp = module.lammps(cmdargs=["-nocite", "-log",
                                               "none" if log is None else str(Path(log).resolve()),
                                               "-screen", "none"])
-        except Exception as exc:
+        except BaseException as exc:      # a Ctrl-C too: the next session must open
             _one_at_a_time.release()
-            raise EngineError(f"LAMMPS: {_message(exc)}") from exc
+            if isinstance(exc, Exception) and not interrupted(exc):
+                raise EngineError(f"LAMMPS: {_message(exc)}") from exc
+            if isinstance(exc, KeyboardInterrupt):
+                raise
+            raise KeyboardInterrupt from exc
         self._stop = threading.Event()
         self._done = threading.Event()              # set by the worker as it ends
         self._thread: threading.Thread | None = None
@@ -95,6 +101,8 @@ class Session:
         try:
             fn(text)
         except Exception as exc:   # the module raises a bare Exception with LAMMPS's text
+            if interrupted(exc):
+                raise KeyboardInterrupt from exc
             raise EngineError(f"LAMMPS: {_message(exc)}") from exc
 
     def commands(self, lines) -> bool:
