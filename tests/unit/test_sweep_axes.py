@@ -198,3 +198,24 @@ def test_a_long_wait_for_the_scenes_plans_is_said_first(monkeypatch, granchain_c
                             "reference", *(["--quiet"] if quiet else []), "--out", str(tmp_path / "s"))
         assert res.returncode == 130
         assert res.stderr.startswith(said + "granchain: interrupted;"), res.stderr
+
+
+@pytest.mark.parametrize("args, option", [
+    (["run", "--mass", "2 g", "--diameter", "8 mm", "--eta", "9**9**9 N/m^1.5"], "--eta"),
+    (["sweep", "--material", "steel", "--diameter", "8 mm", "--v-impulse", "9**9**9 m/s,1 m/s"],
+     "--v-impulse"),
+    (["sweep", "--material", "steel", "--diameter", "8 mm", "--v-impulse", "1 m/s:9^9^9 m/s:3"],
+     "--v-impulse"),
+], ids=["eta", "an-axis-value", "a-range-end"])
+def test_a_tower_of_integer_powers_is_refused_at_once(args, option, tmp_path):
+    """pint raises integers to integer powers exactly: read as written, 9**9**9 would
+    build an integer of 370 million digits (minutes, in one C call) before any check.
+    Every text with a unit is read with its exponents as floats
+    (``inputs.quantities.quantity``). The command runs in a process of its own, so
+    that the timeout can end it."""
+    import subprocess
+    import sys
+    res = subprocess.run([sys.executable, "-m", "granchain", *args, "--out", str(tmp_path / "out")],
+                         capture_output=True, text=True, timeout=30)
+    assert res.returncode == 2 and res.stderr.startswith(f"granchain: {option}: got "), res.stderr
+    assert res.stderr.count("\n") == 1 and not (tmp_path / "out").exists()

@@ -50,10 +50,12 @@ def number(name: str, text):
 
 def _eta(name: str, value, p: float) -> float:
     """eta of F = eta delta**p, in N/m**p."""
-    from .quantities import registry
+    from .quantities import TOO_LARGE, quantity, registry
     ureg = registry()
     try:
-        q = ureg.Quantity(value)
+        q = quantity(value)
+    except OverflowError:
+        raise InputError(name, value, TOO_LARGE) from None
     except Exception as exc:
         raise InputError(name, value, f"expected a number, or a number with a unit "
                                       f"(unknown unit: {exc})") from None

@@ -51,13 +51,18 @@ def parse(name: str, value, dimension: str) -> float:
 _INT_POWER = re.compile(r"(\*\*|\^)([\s(+-]*)(\d+)(?![\w.])")
 
 
+def quantity(text):
+    """The pint quantity (or number) ``text`` denotes, its integer exponents
+    read as floats (``_INT_POWER``): every text a user gives is read through here."""
+    return registry().Quantity(_INT_POWER.sub(r"\1\2\3.0", text) if isinstance(text, str) else text)
+
+
 @functools.lru_cache(maxsize=4096)
 def _parse(name: str, value, dimension: str) -> float:
     import pint
     ureg = registry()
-    text = _INT_POWER.sub(r"\1\2\3.0", value) if isinstance(value, str) else value
     try:
-        q = ureg.Quantity(text)
+        q = quantity(value)
     except (pint.errors.UndefinedUnitError, pint.errors.DefinitionSyntaxError) as exc:
         raise InputError(name, value, f"expected a number, or a number with a unit "
                                       f"(unknown unit: {exc})") from None

@@ -20,7 +20,7 @@ import re
 import numpy as np
 
 from ..errors import InputError
-from ..inputs.quantities import is_quantity, registry
+from ..inputs.quantities import is_quantity, quantity, registry
 
 SPACINGS = ("log", "lin")
 _STEP = re.compile(r"^([A-Za-z_]\w*)(?:\[(\d+)\])?$")
@@ -62,7 +62,7 @@ def _value(option: str, item: str, text: str, words: bool):
 def _quantity(item: str):
     """The pint quantity ``item`` denotes, or None if it is none."""
     try:
-        q = registry().Quantity(item)
+        q = quantity(item)
     except Exception:
         return None
     return q if isinstance(q, registry().Quantity) and not q.dimensionless else None
