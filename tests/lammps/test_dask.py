@@ -5,8 +5,10 @@ running TLS scheduler is reached with --tls-* files; the batch-job script is
 printed by ``--dry-run``, naming its credential files; and a cluster without
 dask-jobqueue says how to install it."""
 
+import copy
 import importlib.util
 import json
+import operator
 import os
 import re
 import signal
@@ -25,6 +27,27 @@ GRID = ["--grains", "300", "--v-impulse", "1e-3,3e-3,1e-2,3e-2"]
 def granchain(*args, **kwargs):
     return subprocess.run([sys.executable, "-m", "granchain", *args], capture_output=True,
                           text=True, timeout=600, **kwargs)
+
+
+def test_a_local_clusters_settings_are_its_own_not_the_processs():
+    """The local cluster's workers take the sweep's Dask settings (no sampling
+    profiler, among others), while the process's configuration stays as it was,
+    for any other client it makes meanwhile."""
+    import dask.config
+    import distributed  # noqa: F401  (its defaults join Dask's configuration)
+    from granchain.jobs import cluster
+    def settings():
+        return {key: copy.deepcopy(dask.config.get(key, None)) for key in cluster.SWEEP_DASK}
+    before = settings()
+    assert before != cluster.SWEEP_DASK
+    with cluster.connect(jobs=1) as client:
+        assert settings() == before
+        assert client.submit(operator.add, 1, 2).result(timeout=60) == 3
+        theirs = client.run(lambda: {key: dask.config.get(key) for key in cluster.SWEEP_DASK
+                                     if key.startswith("distributed.worker.")})
+        assert list(theirs.values()) == [{k: v for k, v in cluster.SWEEP_DASK.items()
+                                          if k.startswith("distributed.worker.")}]
+    assert settings() == before
 
 
 def test_the_default_local_cluster_runs_a_sweep(tmp_path):
@@ -190,6 +213,16 @@ def test_a_sweep_reaches_a_running_tls_scheduler_with_its_files(tmp_path):
         entries = index(out)
         check_complete(out, entries)
         assert all(e["worker"].startswith("tls://127.0.0.1:") for e in entries)
+        # in this process: the files reach the client alone, not Dask's configuration
+        import dask.config
+        from granchain.jobs import cluster
+        reached = cluster.Scheduler.checked(address, cert, cert, key)
+        keys = [k for k, _ in reached.config]
+        before = {k: copy.deepcopy(dask.config.get(k, None)) for k in keys}
+        assert before != dict(reached.config)
+        with cluster.connect(scheduler=reached) as client:
+            assert {k: dask.config.get(k, None) for k in keys} == before
+            assert client.submit(operator.add, 1, 2).result(timeout=60) == 3
     finally:
         for p in procs[::-1]:
             p.send_signal(signal.SIGTERM)

@@ -377,6 +377,20 @@ class Scheduler:
         return self.address
 
 
+# Dask's settings for a sweep's own cluster. A scene's reference integrator is a
+# Python loop holding the GIL: the worker's own periodic work (the sampling
+# profiler, the event loop's 20 ms tick, the system and memory monitors) takes it
+# from the scene, so it runs rarely here.
+SWEEP_DASK = {
+    "distributed.scheduler.allowed-failures": RETRIES,
+    "distributed.worker.daemon": True,
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "2s",
+    "distributed.logging.distributed": "error"}
+
+
 @contextlib.contextmanager
 def connect(jobs: int | None = None, scheduler: str | None = None, cluster: dict | None = None,
             shared: Path | None = None):
@@ -385,34 +399,28 @@ def connect(jobs: int | None = None, scheduler: str | None = None, cluster: dict
     cluster's credentials removed: a folder under ``shared`` (the sweep's out
     folder, which the jobs share; by default the current folder)."""
     import dask
-    from distributed import Client, LocalCluster
+    from distributed import Client, LocalCluster, Security
+    # Dask's configuration is the process's: it is set only while the client, the
+    # local cluster or the batch jobs are made (each keeps what it read), never while
+    # the sweep runs, when another client of the process would read it too
     if scheduler is not None:     # its security: Scheduler.config (scheduler_security)
         if not isinstance(scheduler, Scheduler):
             scheduler = Scheduler.checked(scheduler)
         with dask.config.set(dict(scheduler.config)):
-            try:
-                client = Client(scheduler.address, timeout="20s")
-            except (OSError, TimeoutError) as exc:
-                raise InputError("scheduler", scheduler.address,
-                                 f"no Dask scheduler answers there ({exc})") from None
-            try:
-                yield client
-            finally:
-                client.close()
+            security = Security()
+        try:
+            client = Client(scheduler.address, timeout="20s", security=security)
+        except (OSError, TimeoutError) as exc:
+            raise InputError("scheduler", scheduler.address,
+                             f"no Dask scheduler answers there ({exc})") from None
+        try:
+            yield client
+        finally:
+            client.close()
         return
     with contextlib.ExitStack() as stack:
-        stack.enter_context(dask.config.set({
-            "distributed.scheduler.allowed-failures": RETRIES,
-            "distributed.worker.daemon": True,
-            # a scene's reference integrator is a Python loop holding the
-            # GIL: the worker's own periodic work (the sampling profiler,
-            # the event loop's 20 ms tick, the system and memory monitors)
-            # takes it from the scene, so it runs rarely here
-            "distributed.worker.profile.enabled": False,
-            "distributed.admin.tick.interval": "1s",
-            "distributed.admin.system-monitor.interval": "5s",
-            "distributed.worker.memory.monitor-interval": "2s",
-            "distributed.logging.distributed": "error"}))
+        made = stack.enter_context(contextlib.ExitStack())
+        made.enter_context(dask.config.set(SWEEP_DASK))
         if cluster is not None:
             settings = dict(cluster)
             count = settings.pop("jobs")
@@ -432,6 +440,7 @@ def connect(jobs: int | None = None, scheduler: str | None = None, cluster: dict
         stack.callback(client.close)
         if cluster is None:
             client.register_plugin(_die_with_sweep_plugin())
+        made.close()              # the configuration as it was
         yield client
 
 
