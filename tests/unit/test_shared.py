@@ -314,3 +314,16 @@ def test_a_folder_shared_meanwhile_is_restated_when_rewritten(tmp_path):
     assert record.is_shared(folder) and record.restate(folder)
     kept = json.loads((folder / store.SHARED).read_text())["kept"]
     assert kept["record.json"] == store.manifest.file_entry(folder / "record.json")
+
+
+def test_a_killed_sweeps_batch_credentials_are_never_kept(tmp_path):
+    """A batch cluster's TLS files live in OUT while its jobs run and go when the
+    sweep ends; a SIGKILL leaves them, and sharing OUT must not keep its key."""
+    from granchain.jobs import cluster
+    out = plain_folder(tmp_path / "sweep")
+    left = out / (cluster.CREDENTIALS + "abcd1234")
+    left.mkdir()
+    (left / "key.pem").write_text("-----BEGIN PRIVATE KEY-----\n")
+    doc = verify.share(out)
+    assert sorted(doc["kept"]) == [store.MARKER, "README.md", "summary.json"]
+    assert findings(out) == []

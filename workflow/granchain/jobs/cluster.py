@@ -44,12 +44,13 @@ import socket
 import tempfile
 from pathlib import Path
 
+from .. import store
 from ..errors import InputError
 
 RETRIES = 2                # attempts after the first when a worker dies under a scene
 KINDS = ("slurm", "pbs")
 CLUSTER_DEFAULTS = {"jobs": 1, "cores": 8, "memory": "16GB", "walltime": "02:00:00"}
-CREDENTIALS = ".granchain-tls-"   # a batch cluster's credentials: OUT/.granchain-tls-XXXXXXXX
+CREDENTIALS = store.CREDENTIALS   # a batch cluster's credentials: OUT/.granchain-tls-XXXXXXXX
 LOOPBACK_HTTP = "127.0.0.1:0"     # where the dashboards and health pages listen
 TLS_SCHEMES = ("tls", "wss")      # the comms that encrypt; tcp, ws, ucx do not
 

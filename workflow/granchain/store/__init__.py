@@ -16,7 +16,7 @@ from .fs import (DAMAGED, StoreError, check_writable, failure, fsync_dir, keep_a
                  new_file, replaceable, write_atomic)
 from .locks import claim, filesystem, is_free, lock_fd, locked, release_fd
 from .manifest import check_manifest, file_entry, intact, listed, seal
-from .names import BASE, CLAIMS, LOCK, MANIFEST, MARKER
+from .names import BASE, CLAIMS, CREDENTIALS, LOCK, MANIFEST, MARKER
 from .publish import PAUSE_AT, PAUSE_MARKER, identity, publish, recover, staging
 from . import shared
 from .shared import SHARED

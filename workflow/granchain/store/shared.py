@@ -24,7 +24,7 @@ from pathlib import Path
 from .formats import json_text
 from .fs import write_atomic
 from .manifest import compare, file_entry
-from .names import BASE, CLAIMS, WORK
+from .names import BASE, CLAIMS, CREDENTIALS, WORK
 
 SHARED = "shared.json"
 ROOT = "."                 # the shared folder itself, in a rule's ``folders``
@@ -69,7 +69,9 @@ LEFT_OUT = (
     Rule("snapshots.*.steps", "run", "deck file{s}", _DECK),
 )
 # The store's working files and folders, in and beside what it publishes: never kept.
-HIDDEN = (WORK, CLAIMS, BASE, "*.lock", "*.tmp", ".*.partial-*", ".*.old-*", ".*.setup-*")
+# A killed sweep's batch credentials (their private key) are never kept either.
+HIDDEN = (WORK, CLAIMS, BASE, "*.lock", "*.tmp", ".*.partial-*", ".*.old-*", ".*.setup-*",
+          CREDENTIALS + "*")
 
 
 def tally(left: dict[Rule, set]) -> tuple[str, ...]:
