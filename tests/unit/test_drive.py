@@ -172,3 +172,24 @@ def test_a_driven_scene_records_its_drive_and_is_rebuilt_from_the_record():
     assert from_inputs(scene.inputs()) == scene
     assert scene.inputs()["drive"]["face"]["name"] == "brass"
     assert math.isclose(scene.inputs()["drive"]["from"], 1e3)
+
+
+@pytest.mark.parametrize("drive", [
+    Drive("sine", amplitude=1e-9, frequency=1e4, ramp=2),
+    Drive("signal", times=(0.0, 1e-4, 2e-4), values=(0.0, 0.01, 0.0), column="force"),
+], ids=["a-face", "a-force"])
+def test_every_array_a_driven_run_stores_has_its_unit(drive, tmp_path):
+    """``scene.json`` ``units.columns`` names the unit of every array of
+    ``probes.npz`` and ``snapshots.npz``: the sensors' forces and the drive's series too."""
+    import json
+    import granchain
+    rec = granchain.run(driven(drive, engine="reference", duration=3e-4), tmp_path / "run")
+    assert rec.status == "ok"
+    columns = json.loads((tmp_path / "run" / "scene.json").read_text())["units"]["columns"]
+    for name in ("probes.npz", "snapshots.npz"):
+        with np.load(tmp_path / "run" / name) as arrays:
+            assert set(arrays.files) == set(columns[name]), name
+    assert columns["probes.npz"]["contact_force"] == "N"
+    drive_series = {k for k in columns["probes.npz"] if k.startswith("drive_")}
+    assert drive_series == ({"drive_force"} if drive.column == "force"
+                            else {"drive_displacement", "drive_velocity"})

@@ -37,7 +37,7 @@ import numpy as np
 from . import store
 from .model.dissipation import lammps_coeff_restitution
 from .engines.lammps import imports as _imports, names as _names
-from .model import layout as _layout
+from .model import drive, layout as _layout, sensors
 from .version import __version__
 
 #: a run's status (the module says what each means)
@@ -375,7 +375,9 @@ def units_record(plan) -> dict:
             "columns": {
         "probes.npz": {"time": unit["time"], "grain": "grain number (0 is a striker)",
                        "velocity": unit["velocity"], "displacement": unit["length"],
-                       **({"force": unit["force"]} if plan.scene.forces else {})},
+                       **({name: unit["force"] for name in sensors.NAMES}
+                          if plan.scene.forces else {}),
+                       **_drive_columns(plan, unit)},
         "snapshots.npz": {"time": unit["time"], "velocity": unit["velocity"],
                           "displacement": unit["length"]},
         **({"trajectory.npz": {"time": unit["time"], "grain": "grain number (0 is a striker)",
@@ -387,4 +389,15 @@ def units_record(plan) -> dict:
                       "width": "grains", "v_peak2": unit["velocity"], "a_peak2": unit["length"]},
         "fit.json": {"exponent": "of depth in grains", "prefactor": "the quantity's unit"},
         "crosscheck.json": {"max_abs_v": unit["velocity"], "max_abs_dv": unit["velocity"],
-                            "noise_floor": unit["velocity"], "others": "relative"}}}
+                            "noise_floor": unit["velocity"],
+                            "max_abs_velocity_lammps": unit["velocity"],
+                            "max_abs_snapshot_velocity_diff": unit["velocity"],
+                            "others": "relative"}}}
+
+
+def _drive_columns(plan, unit: dict) -> dict:
+    """The units of a driven run's drive series in ``probes.npz`` (``model.drive.series``)."""
+    if plan.drive is None:
+        return {}
+    names = ("drive_force",) if plan.drive.force else ("drive_displacement", "drive_velocity")
+    return {name: unit[drive.SERIES[name]] for name in names}
