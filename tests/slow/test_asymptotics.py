@@ -5,6 +5,7 @@ import csv
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -52,6 +53,13 @@ def test_files_and_columns(quick):
     assert {r["quantity"] for r in table} == set(asymptotics.QUANTITIES)
     readme = (quick / "README.md").read_text()
     assert "## Local exponents against depth" in readme and "Failed scenes" not in readme
+    # each scene's record names its files relative to its folder, as they are
+    records = list((quick / "scenes").glob("*/record.json"))
+    assert records
+    for rec in records:
+        files = json.loads(rec.read_text())["files"]
+        assert all(not Path(v).is_absolute() and (rec.parent / v).is_file()
+                   for v in files.values()), (rec, files)
 
 
 def test_local_velocity_exponent_near_the_theory(quick):

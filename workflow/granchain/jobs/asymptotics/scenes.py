@@ -99,7 +99,8 @@ def compute(scene: Scene, per_decade: int, folder: Path) -> record.RunRecord:
             if rec.status not in KEPT:
                 raise _NotPublished(f"{rec.status}: {rec.message}")
             exponents = _measure(pl, tmp, _trajectory(rec.out))
-            rec = dataclasses.replace(rec, out=folder, exponents=exponents, probes=None)
+            rec = dataclasses.replace(rec, out=folder, exponents=exponents, probes=None, files={
+                **FILES, **{f"lammps_{k}": f"lammps/{v}" for k, v in rec.files.items()}})
         else:
             res = registry.reference().run(pl, window=True)
             exponents = _measure(pl, tmp, res.trajectory)
@@ -112,7 +113,7 @@ def compute(scene: Scene, per_decade: int, folder: Path) -> record.RunRecord:
                 timings={"reference_s": res.wall_s, "total_s": time.perf_counter() - t0,
                          "atom_steps": res.atom_steps,
                          "peak_memory_mb": record.peak_memory_mb()},
-                files={k: str(folder / v) for k, v in FILES.items()})
+                files=dict(FILES))       # relative to the folder, as every record's
         rec.write(tmp)
         store.publish(tmp, folder)
     return rec
