@@ -1,5 +1,6 @@
 """The formats granchain writes: JSON (NaN as null), CSV (floats that round-trip,
-NaN as an empty cell) and NumPy archives; each written whole (``fs.write_atomic``)."""
+NaN as an empty cell), each written whole (``fs.write_atomic``), and NumPy
+archives, written in place inside a staging folder that is published whole."""
 
 from __future__ import annotations
 
@@ -97,7 +98,8 @@ def read_csv(path: Path) -> dict[str, np.ndarray]:
 def save_npz(path: Path, arrays: dict) -> None:
     """NumPy arrays to ``path``, compressed (zip deflate: a probe's record is
     mostly the chain at rest before the front; 132 KB to 60 KB on a 30-bead
-    scene), made durable when its folder is sealed."""
+    scene), written in place: only into a staging folder (``publish.staging``), made
+    durable when it is sealed and seen only once it is published whole."""
     try:
         with open(path, "wb") as fh:
             np.savez_compressed(fh, **arrays)
