@@ -85,3 +85,15 @@ def test_verify_reads_a_stopped_sweeps_journal_and_finds_a_damaged_line(tmp_path
     found = []
     assert sorted(verify.runs._journal(path, found)) == ["a", "c"]
     assert found == ["sweep.journal: line 2 does not read"]      # the cut last line is no damage
+
+
+def test_given_rates_are_read_as_the_environment_names_them(tmp_path, monkeypatch):
+    """``GRANCHAIN_RATES`` is read at each call: a process that names another file
+    gets that file's rates, without clearing any cache."""
+    import json
+    from granchain.jobs import rates
+    first = rates.rate("lammps")
+    other = tmp_path / "rates.json"
+    other.write_text(json.dumps({"rates": {"reference": 1.0, "numpy": 2.0, "lammps": 3.0}}))
+    monkeypatch.setenv("GRANCHAIN_RATES", str(other))
+    assert rates.rate("lammps") == 3.0 != first

@@ -67,13 +67,17 @@ def _read(path: Path) -> dict:
         return {}
 
 
-@functools.lru_cache(maxsize=None)
 def rate(path: str) -> float:
     """Atom-steps per second of one core on ``path`` (``PATHS``), measured once on
-    this machine and cached (see the module)."""
+    this machine and cached (see the module); ``GRANCHAIN_RATES``, as it is at the
+    call, names a file of given rates instead."""
+    return _rate(path, os.environ.get("GRANCHAIN_RATES") or None)
+
+
+@functools.lru_cache(maxsize=None)
+def _rate(path: str, given: str | None) -> float:   # rate's, cached by what it reads
     if path not in PATHS:
         raise ValueError(f"path must be one of {', '.join(PATHS)}")
-    given = os.environ.get("GRANCHAIN_RATES")
     if given:
         return float(_read(Path(given))["rates"][path])
     file = cache_file()
@@ -89,6 +93,9 @@ def rate(path: str) -> float:
     doc.setdefault("measured", {})[path] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     _write(file, doc)
     return measured
+
+
+rate.cache_clear = _rate.cache_clear   # forget every measured and given rate
 
 
 def _write(file: Path, doc: dict) -> None:
