@@ -66,7 +66,8 @@ class Running:
 
     def wait(self, read: bool = True, meanwhile=None) -> None:
         """Until LAMMPS has finished, reading (``read``) each segment it has
-        completed, and calling ``meanwhile()`` once (what fails there is the
+        completed, and calling ``meanwhile()`` once while LAMMPS still runs (not
+        at all if it ends within the first ``JOIN_S``; what fails there is the
         caller's next work's, and left to it); then LAMMPS's own error (a
         blow-up as StabilityError), or else the first dump that did not read,
         is raised."""
