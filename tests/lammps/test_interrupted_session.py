@@ -35,6 +35,13 @@ def test_a_ctrl_c_while_lammps_opens_is_an_interrupt_and_releases_the_session(ex
     assert not session._one_at_a_time.locked()
 
 
+def test_an_exit_while_lammps_opens_stays_an_exit_and_releases_the_session(monkeypatch):
+    monkeypatch.setattr(session, "load_lammps", lambda: _Module(SystemExit(3)))
+    with pytest.raises(SystemExit):
+        session.Session()
+    assert not session._one_at_a_time.locked()
+
+
 def test_lammps_failing_to_open_is_an_engine_error_and_releases_the_session(monkeypatch):
     from granchain.errors import EngineError
     monkeypatch.setattr(session, "load_lammps", lambda: _Module(RuntimeError("no such package")))

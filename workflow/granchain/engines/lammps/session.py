@@ -74,11 +74,11 @@ class Session:
                                               "-screen", "none"])
         except BaseException as exc:      # a Ctrl-C too: the next session must open
             _one_at_a_time.release()
-            if isinstance(exc, Exception) and not interrupted(exc):
-                raise EngineError(f"LAMMPS: {_message(exc)}") from exc
-            if isinstance(exc, KeyboardInterrupt):
+            if not isinstance(exc, Exception):
                 raise
-            raise KeyboardInterrupt from exc
+            if interrupted(exc):
+                raise KeyboardInterrupt from exc
+            raise EngineError(f"LAMMPS: {_message(exc)}") from exc
         self._stop = threading.Event()
         self._done = threading.Event()              # set by the worker as it ends
         self._thread: threading.Thread | None = None
