@@ -92,6 +92,7 @@ class _Opened:
 
 def test_a_run_cut_short_as_it_starts_closes_its_session(monkeypatch, tmp_path):
     monkeypatch.setattr(engine, "Session", _Opened)
+    monkeypatch.setattr(_Opened, "closed", 0)
     with pytest.raises(KeyboardInterrupt):
         engine.Running(plan(Scene(grains=3)), tmp_path)
     assert _Opened.closed == 1

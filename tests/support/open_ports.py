@@ -22,6 +22,7 @@ a cluster a test starts.
 from __future__ import annotations
 
 import asyncio
+import functools
 import ipaddress
 import ssl
 
@@ -66,8 +67,10 @@ def on_loopback(ip: str) -> bool:
     return ipaddress.ip_address(ip).is_loopback
 
 
+@functools.lru_cache(maxsize=2)
 def stranger_context(certificate: bool) -> ssl.SSLContext:
-    """A TLS client that takes any server, with a stranger's certificate or none."""
+    """A TLS client that takes any server, with a stranger's certificate or none
+    (one of each per process: the stranger's key pair is made once)."""
     ctx = ssl.SSLContext(ssl.PROTOCOL_TLS_CLIENT)
     ctx.check_hostname = False
     ctx.verify_mode = ssl.CERT_NONE

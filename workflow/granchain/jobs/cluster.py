@@ -420,28 +420,26 @@ def connect(jobs: int | None = None, scheduler: str | None = None, cluster: dict
             client.close()
         return
     with contextlib.ExitStack() as stack:
-        made = stack.enter_context(contextlib.ExitStack())
-        made.enter_context(dask.config.set(SWEEP_DASK))
-        if cluster is not None:
-            settings = dict(cluster)
-            count = settings.pop("jobs")
-            kind = settings.pop("kind")
-            security = stack.enter_context(credentials(Path(shared or os.getcwd())))
-            backend = batch_cluster(kind, security=security, **settings)
-            stack.callback(backend.close)          # before its credentials go
-            backend.scale(jobs=count)
-        else:
-            slots = jobs or usable_cores()
-            backend = LocalCluster(n_workers=slots, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", protocol="tls://",
-                                   security=temporary_security(),
-                                   dashboard_address=LOOPBACK_HTTP)
-            stack.callback(backend.close)
-        client = Client(backend)
-        stack.callback(client.close)
-        if cluster is None:
-            client.register_plugin(_die_with_sweep_plugin())
-        made.close()              # the configuration as it was
+        with dask.config.set(SWEEP_DASK):
+            if cluster is not None:
+                settings = dict(cluster)
+                count = settings.pop("jobs")
+                kind = settings.pop("kind")
+                security = stack.enter_context(credentials(Path(shared or os.getcwd())))
+                backend = batch_cluster(kind, security=security, **settings)
+                stack.callback(backend.close)          # before its credentials go
+                backend.scale(jobs=count)
+            else:
+                slots = jobs or usable_cores()
+                backend = LocalCluster(n_workers=slots, threads_per_worker=1, processes=True,
+                                       host="127.0.0.1", protocol="tls://",
+                                       security=temporary_security(),
+                                       dashboard_address=LOOPBACK_HTTP)
+                stack.callback(backend.close)
+            client = Client(backend)
+            stack.callback(client.close)
+            if cluster is None:
+                client.register_plugin(_die_with_sweep_plugin())
         yield client
 
 
