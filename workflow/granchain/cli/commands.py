@@ -302,7 +302,9 @@ def _bench_options(p):
     p.add_argument("--run", action="store_true",
                    help="only this: granchain run of the default scene, end to end, against "
                         "LAMMPS alone on its own deck and on the baseline weak deck, in turn "
-                        "(--repeats rounds, default 5; default --out results/run-cost)")
+                        "(--repeats rounds, default 5), and what a sweep keeps of a small "
+                        "scene on disk, each against its budget (default --out "
+                        "results/run-cost)")
 
 
 def _bench_prepare(args):
@@ -339,7 +341,8 @@ def _bench(args, out) -> int:
             return code
         r = summary["run_over_baseline_deck"]
         print(f"{out / 'README.md'}: run / baseline deck {r['median']:.3f} (median; smallest "
-              f"{r['min']:.3f}), overhead / engine {summary['overhead_over_engine']['median']:.3f}")
+              f"{r['min']:.3f}), overhead / engine {summary['overhead_over_engine']['median']:.3f}, "
+              f"a sweep's small scene {summary['tiny_scene']['disk_bytes'] / 1024:.0f} KiB on disk")
         return 0
     summary, code = published(lambda: bench.run(
         out, smoke=args.smoke, repeats=args.repeats, scenes=args.scenes, with_mpi=args.mpi,

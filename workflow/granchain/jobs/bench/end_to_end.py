@@ -16,6 +16,10 @@ bests need not. Each ratio is reported as the median and the smallest over the
 repeats; the run's own phases (``timings.phases_s``, ``jobs.run.PHASES``) as
 medians, with the process's start (imports, the command line) and end
 (record, publishing) as what its wall time holds beyond ``timings.total_s``.
+
+Beside them, what a sweep keeps of a small scene (``footprint``), and each
+figure against its budget (``BUDGETS``); docs/speed.md says where each stands
+and why.
 """
 
 from __future__ import annotations
@@ -31,10 +35,15 @@ import numpy as np
 
 from ...engines import registry
 from ..run import PHASES
+from .footprint import footprint
 
 BASELINE = Path(__file__).with_name("baseline-weak-deck.tar.xz")
 BASELINE_COMMIT = "071d250"
 RUN = ["run", "--quiet", "--json"]        # the default scene, as a user types it
+# what a run and a small scene are meant to cost, at most: the run's wall time over the
+# baseline deck's and its overhead over its engine time (medians over the rounds), and the
+# small scene's folder on disk in KiB, as ``du -sk`` counts it
+BUDGETS = {"run_over_baseline_deck": 1.0, "overhead_over_engine": 0.15, "tiny_scene_kib": 100}
 
 
 def _run(out: Path) -> tuple[float, dict]:
@@ -85,6 +94,20 @@ def end_to_end(work: Path, repeats: int = 5, progress=print) -> dict:
             "crosscheck": sorted({row["crosscheck"] for row in rows})}
 
 
+def budgets(summary: dict) -> dict:
+    """Each of ``BUDGETS``: at most what, what was measured, and whether it is within."""
+    measured = {"run_over_baseline_deck": summary["run_over_baseline_deck"]["median"],
+                "overhead_over_engine": summary["overhead_over_engine"]["median"],
+                "tiny_scene_kib": summary["tiny_scene"]["disk_bytes"] / 1024}
+    return {name: {"at_most": limit, "measured": measured[name], "within": measured[name] <= limit}
+            for name, limit in BUDGETS.items()}
+
+
+BUDGET_ROWS = {"run_over_baseline_deck": ("run / baseline deck (median)", ".3f"),
+               "overhead_over_engine": ("overhead_s / engine_s (median)", ".3f"),
+               "tiny_scene_kib": ("a sweep's small scene on disk, KiB (`du -sk`)", ".0f")}
+
+
 def report(summary: dict) -> str:
     """README.md of the folder: what the rounds measured, nothing else."""
     med, ph = summary["median_s"], summary["phases_median_s"]
@@ -119,8 +142,32 @@ def report(summary: dict) -> str:
         f"{med['baseline_deck_s']:.2f} s, the run's deck {med['deck_s']:.2f} s.",
         "",
         "`run_cost.png`: the same, drawn.",
+        "",
+        *_tiny_report(summary["tiny_scene"]),
+        "",
+        "Against the budgets (docs/speed.md: where each stands, and why):",
+        "",
+        "| budget | at most | measured | within |",
+        "|---|---|---|---|",
+        *(f"| {BUDGET_ROWS[name][0]} | {b['at_most']:g} | "
+          f"{b['measured']:{BUDGET_ROWS[name][1]}} | {'yes' if b['within'] else 'no'} |"
+          for name, b in summary["budgets"].items()),
     ]
     return "\n".join(lines) + "\n"
+
+
+def _tiny_report(tiny: dict) -> list[str]:
+    return [
+        f"What a sweep keeps of a small scene: `{' '.join(tiny['command'])}`, status "
+        f"{tiny['status']}, `granchain verify`: {tiny['verify']}. Its scene folder holds "
+        f"{len(tiny['files'])} files, {tiny['bytes']:,} bytes; on disk, in the file system's "
+        f"blocks and with the folder's own, {tiny['disk_bytes']:,} bytes "
+        f"({tiny['disk_bytes'] / 1024:.0f} KiB):",
+        "",
+        "| file | bytes | on disk |",
+        "|---|---|---|",
+        *(f"| `{f['file']}` | {f['bytes']:,} | {f['disk_bytes']:,} |" for f in tiny["files"]),
+    ]
 
 
 def run_cost(out: Path, repeats: int | None = None, progress=print) -> dict:
@@ -132,6 +179,9 @@ def run_cost(out: Path, repeats: int | None = None, progress=print) -> dict:
     shared = record.is_shared(out)
     with tempfile.TemporaryDirectory(prefix="granchain-run-cost-") as tmpdir:
         summary = end_to_end(Path(tmpdir), repeats or 5, progress)
+        progress("  a sweep's small scene")
+        summary["tiny_scene"] = footprint(Path(tmpdir))
+    summary["budgets"] = budgets(summary)
     with store.staging(out) as tmp:
         store.write_json(tmp / "summary.json", summary)
         store.write_atomic(tmp / "README.md", report(summary))
