@@ -8,6 +8,7 @@ import csv
 import dataclasses
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -63,6 +64,17 @@ def test_killed_reproduce_resumes_and_writes_everything(tmp_path):
     assert len(rows) == len(FIGURES.scenes()) == 9
     text = (out / "README.md").read_text()
     assert "| velocity | -0.2500 ± 0.0001 | -0.2500 (Eq. 22) |" in text
+    # the worker-minutes, split into LAMMPS's, the reference's and the rest: the sums of the
+    # scenes' recorded timings, each printed to 0.1 min (so the parts add up to 0.15)
+    spent = re.search(r"took ([\d.]+) worker-minutes: LAMMPS ([\d.]+) of them, the reference "
+                      r"([\d.]+), and ([\d.]+) the rest", text)
+    assert spent, text[:600]
+    worker, lammps, ref, rest = map(float, spent.groups())
+    timings = [json.loads(p.read_text())["timings"] for p in (out / "scenes").glob("*/record.json")]
+    assert len(timings) == 9
+    for printed, key in ((worker, "total_s"), (lammps, "engine_s"), (ref, "reference_s")):
+        assert abs(printed - sum(t[key] for t in timings) / 60) <= 0.05, (printed, key)
+    assert abs(lammps + ref + rest - worker) <= 0.15
     # a rerun with everything stored computes nothing
     again = subprocess.run(reproduce(out), capture_output=True, text=True, timeout=300)
     assert again.returncode == 0 and again.stdout.startswith("0 computed 9 reused 0 failed")

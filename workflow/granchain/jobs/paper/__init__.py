@@ -64,8 +64,10 @@ def reproduce(out, quick: bool = False, jobs: int | None = None, decks: Path | N
 
     computed = sum(1 for e in result.entries if e["source"] == "computed")
     cached = sum(1 for e in result.entries if e["source"] == "cached")
-    scene_s = sum(st.record.timings.get("total_s") or 0.0 for st in stored.values())
-    facts = {"scene_s": scene_s, "scenes": len(scenes), "computed": computed, "cached": cached,
+    def spent(key):
+        return sum(st.record.timings.get(key) or 0.0 for st in stored.values())
+    facts = {"scene_s": spent("total_s"), "lammps_s": spent("engine_s"),
+             "reference_s": spent("reference_s"), "scenes": len(scenes), "computed": computed, "cached": cached,
              "failed": len(result.failures), "wall_s": time.perf_counter() - t0,
              "discussion": discussion(plan, stored, scaling, cross)}
     store.write_atomic(out / "README.md", readme(plan, stored, scaling, fitted2, facts))
@@ -77,4 +79,5 @@ def reproduce(out, quick: bool = False, jobs: int | None = None, decks: Path | N
                 deck.write(make_plan(plan.base().replace(v_impulse=v)), tmp)
                 store.publish(tmp, folder)
     return {"out": str(out), "failures": result.failures,
-            **{k: v for k, v in facts.items() if k not in ("discussion", "scene_s")}}
+            **{k: v for k, v in facts.items()
+               if k not in ("discussion", "scene_s", "lammps_s", "reference_s")}}
