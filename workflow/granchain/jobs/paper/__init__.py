@@ -64,11 +64,11 @@ def reproduce(out, quick: bool = False, jobs: int | None = None, decks: Path | N
 
     computed = sum(1 for e in result.entries if e["source"] == "computed")
     cached = sum(1 for e in result.entries if e["source"] == "cached")
-    def spent(key):
-        return sum(st.record.timings.get(key) or 0.0 for st in stored.values())
-    facts = {"scene_s": spent("total_s"), "lammps_s": spent("engine_s"),
-             "reference_s": spent("reference_s"), "scenes": len(scenes), "computed": computed, "cached": cached,
-             "failed": len(result.failures), "wall_s": time.perf_counter() - t0,
+    spent = {key: sum(st.record.timings.get(key) or 0.0 for st in stored.values())
+             for key in ("total_s", "engine_s", "reference_s")}
+    facts = {"scene_s": spent["total_s"], "lammps_s": spent["engine_s"],
+             "reference_s": spent["reference_s"], "scenes": len(scenes), "computed": computed,
+             "cached": cached, "failed": len(result.failures), "wall_s": time.perf_counter() - t0,
              "discussion": discussion(plan, stored, scaling, cross)}
     store.write_atomic(out / "README.md", readme(plan, stored, scaling, fitted2, facts))
     record.restate(out)                    # a shared results folder is declared again
