@@ -28,12 +28,13 @@ def test_the_readme_sets_each_figure_against_its_budget():
               "deck_over_baseline_deck": {"median": 1.025, "min": 0.961, "max": 1.061},
               "median_s": dict.fromkeys(("process_s", "run_s", "engine_s", "reference_s",
                                          "baseline_deck_s", "deck_s"), 1.0)})
-    s["tiny_scene"].update({"command": ["granchain", "sweep"], "status": "ok", "verify": "intact",
-                            "bytes": 53, "files": [{"file": ".granchain", "bytes": 53,
-                                                    "disk_bytes": 4096}]})
+    s["tiny_scene"].update({"command": ["granchain", "sweep", "--diameter", "8 mm"],
+                            "status": "ok", "verify": "intact", "bytes": 53,
+                            "files": [{"file": ".granchain", "bytes": 53, "disk_bytes": 4096}]})
     s["budgets"] = end_to_end.budgets(s)
     text = end_to_end.report(s)
     assert "| run / baseline deck (median) | 1 | 1.315 | no |" in text
     assert "| overhead_s / engine_s (median) | 0.15 | 0.144 | yes |" in text
     assert "| a sweep's small scene on disk, KiB (`du -sk`) | 100 | 128 | no |" in text
     assert "| `.granchain` | 53 | 4,096 |" in text
+    assert "`granchain sweep --diameter '8 mm'`" in text      # as a shell takes it

@@ -25,6 +25,7 @@ and why.
 from __future__ import annotations
 
 import json
+import shlex
 import subprocess
 import sys
 import tarfile
@@ -116,7 +117,7 @@ def report(summary: dict) -> str:
     lines = [
         "# A run against its deck",
         "",
-        f"`{' '.join(summary['command'])}` (the default scene), end to end in a process of its "
+        f"`{shlex.join(summary['command'])}` (the default scene), end to end in a process of its "
         f"own, against the canonical weak deck as of commit {summary['baseline_commit']} and "
         f"against the run's own deck, each run alone by the wheel's `lmp`; {summary['repeats']} "
         "rounds of the three in turn (`granchain bench --run`, `jobs/bench/end_to_end.py`). "
@@ -158,7 +159,7 @@ def report(summary: dict) -> str:
 
 def _tiny_report(tiny: dict) -> list[str]:
     return [
-        f"What a sweep keeps of a small scene: `{' '.join(tiny['command'])}`, status "
+        f"What a sweep keeps of a small scene: `{shlex.join(tiny['command'])}`, status "
         f"{tiny['status']}, `granchain verify`: {tiny['verify']}. Its scene folder holds "
         f"{len(tiny['files'])} files, {tiny['bytes']:,} bytes; on disk, in the file system's "
         f"blocks and with the folder's own, {tiny['disk_bytes']:,} bytes "
