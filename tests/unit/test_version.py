@@ -59,4 +59,4 @@ def test_git_is_asked_for_the_commit_once_per_process(monkeypatch):
     first = record.git_commit()
     asked = len(calls)
     assert [record.git_commit() for _ in range(3)] == [first] * 3
-    assert len(calls) == asked and all(c[0] == "git" for c in calls)
+    assert asked >= 1 and len(calls) == asked and all(c[0] == "git" for c in calls)

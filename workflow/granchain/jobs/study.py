@@ -67,11 +67,12 @@ class Study:
         if sets and self.scene is None:
             raise InputError("--set", ax.path_text(sets[0][0]),
                              "reaches the fields of a scene file; give it with --scene")
-        count = math.prod(len(v) for v in [*axes.values(), *(values for _, values in sets)])
+        choices = [*axes.values(), *(values for _, values in sets)]
+        count = math.prod(len(values) for values in choices)
         if progress is not None and count >= TOLD_PLANNING:
             progress(f"checking and planning {count} scenes")
         out = []
-        for combo in itertools.product(*axes.values(), *(values for _, values in sets)):
+        for combo in itertools.product(*choices):
             point, edits = dict(zip(axes, combo)), combo[len(axes):]
 
             def edit(doc, label, edits=edits):
